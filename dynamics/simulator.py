@@ -1,0 +1,151 @@
+"""Closed-loop simulation: autopilot + actuators + 6-DOF model, compiled once.
+
+One control step of length ``dt``: the autopilot computes commands from the
+state, the actuators move towards them (:mod:`dynamics.actuators`), and the
+vehicle is integrated with RK4 under the resulting deflections and thrust
+held constant.  The step is a CasADi SX function; rollouts are its
+``mapaccum`` (N steps in one call) and batches are ``map`` of those over
+threads, so the planner pays Python overhead once per rollout, not per step.
+
+Closed-loop state layout (19): vehicle state (12), actuator positions (3:
+rudder, elevator, thrust) and autopilot integrators (4).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+
+from dynamics.actuators import actuator_step
+from dynamics.autopilot import N_INTEGRATORS, AutopilotGains, autopilot
+from dynamics.integrator import rk4
+from dynamics.model import auv_ode
+from dynamics.parameters import VehicleParameters
+from dynamics.state import NU, NX, U
+
+NS = NX + NU + N_INTEGRATORS
+ACTUATORS = slice(NX, NX + NU)
+
+
+@dataclass(frozen=True)
+class Rollout:
+    """A simulated trajectory: ``states[k]`` at ``t[k]``; ``controls[k]`` (rudder rad,
+    elevator rad, thrust N) is held over ``[t[k], t[k+1])``; ``final`` is the
+    closed-loop state (19) at the end, for continuing the simulation."""
+
+    t: np.ndarray
+    states: np.ndarray
+    controls: np.ndarray
+    final: np.ndarray
+
+
+class ClosedLoopSimulator:
+    """The vehicle under its autopilot, with step ``dt`` (s) and RK4 ``substeps``.
+
+    Build one per vehicle and reuse it: construction compiles the CasADi
+    functions, calls only evaluate them.
+    """
+
+    def __init__(self, params: VehicleParameters | None = None,
+                 gains: AutopilotGains | None = None, dt: float = 0.1,
+                 substeps: int = 1) -> None:
+        if dt <= 0.0:
+            raise ValueError("dt must be positive")
+        self.params = params or VehicleParameters.default()
+        self.gains = gains or AutopilotGains()
+        self.dt = dt
+        self.substeps = substeps
+        self.step = _closed_loop_step(self.params, self.gains, dt, substeps)
+        self.vehicle_step = _vehicle_step(self.params, dt, substeps)
+        self._rollouts: dict[tuple[int, int], ca.Function] = {}
+
+    def initial_state(self, x: np.ndarray) -> np.ndarray:
+        """Closed-loop state for vehicle state ``x``: fins centred, thrust trimmed
+        for the current surge speed, integrators empty."""
+        s = np.zeros(NS)
+        s[:NX] = x
+        p = self.params
+        s[NX + 2] = np.clip(-p.Xuu * x[U] * abs(x[U]), p.thrust_min, p.thrust_max)
+        return s
+
+    def _rollout_function(self, n_steps: int, batch: int) -> ca.Function:
+        key = (n_steps, batch)
+        if key not in self._rollouts:
+            roll = self.step.mapaccum("rollout", n_steps)
+            self._rollouts[key] = roll if batch == 1 else roll.map(batch, "thread", 2)
+        return self._rollouts[key]
+
+    def rollout(self, s0: np.ndarray, reference: np.ndarray, n_steps: int) -> Rollout:
+        """Fly ``n_steps`` control steps from closed-loop state ``s0``.
+
+        ``reference`` is ``[psi_cmd (rad), z_cmd (m), u_cmd (m/s)]``, either one
+        row held for the whole rollout or one row per step, shape (n_steps, 3).
+        """
+        refs = _reference_matrix(reference, n_steps)
+        s_next, applied = self._rollout_function(n_steps, 1)(s0, refs.T)
+        s_next = np.asarray(s_next).T
+        states = np.vstack([np.asarray(s0)[:NX], s_next[:, :NX]])
+        t = self.dt * np.arange(n_steps + 1)
+        return Rollout(t, states, np.asarray(applied).T, s_next[-1].copy())
+
+    def rollout_batch(self, s0: np.ndarray, reference: np.ndarray,
+                      n_steps: int) -> tuple[np.ndarray, np.ndarray]:
+        """Fly a batch of rollouts in parallel threads.
+
+        Parameters
+        ----------
+        s0 : (B, 19) closed-loop start states.
+        reference : (B, 3) one held reference per rollout.
+
+        Returns
+        -------
+        states : (B, n_steps + 1, 12) vehicle states.
+        controls : (B, n_steps, 3) applied controls.
+        """
+        batch = s0.shape[0]
+        refs = np.repeat(reference, n_steps, axis=0).T  # 3 x (B * n_steps)
+        s_next, applied = self._rollout_function(n_steps, batch)(s0.T, refs)
+        s_next = np.asarray(s_next).T.reshape(batch, n_steps, NS)
+        states = np.concatenate([s0[:, None, :NX], s_next[:, :, :NX]], axis=1)
+        controls = np.asarray(applied).T.reshape(batch, n_steps, NU)
+        return states, controls
+
+    def open_loop(self, x0: np.ndarray, controls: np.ndarray) -> np.ndarray:
+        """Vehicle states (N+1, 12) under given controls (N, 3), no autopilot."""
+        roll = self.vehicle_step.mapaccum("open_loop", controls.shape[0])
+        xs = np.asarray(roll(x0, controls.T)).T
+        return np.vstack([x0, xs])
+
+
+def _reference_matrix(reference: np.ndarray, n_steps: int) -> np.ndarray:
+    ref = np.asarray(reference, dtype=float)
+    if ref.shape == (3,):
+        return np.tile(ref, (n_steps, 1))
+    if ref.shape != (n_steps, 3):
+        raise ValueError(f"reference must have shape (3,) or ({n_steps}, 3), got {ref.shape}")
+    return ref
+
+
+@lru_cache(maxsize=16)
+def _closed_loop_step(p: VehicleParameters, gains: AutopilotGains, dt: float,
+                      substeps: int) -> ca.Function:
+    s = ca.SX.sym("s", NS)
+    reference = ca.SX.sym("reference", 3)
+    x, actual, integrators = s[:NX], s[NX:NX + NU], s[NX + NU:]
+    command, integrators_next = autopilot(x, integrators, reference, dt, p, gains)
+    applied = actuator_step(actual, command, dt, p)
+    x_next = rk4(auv_ode(p), x, applied, dt, substeps)
+    return ca.Function("closed_loop_step", [s, reference],
+                       [ca.vertcat(x_next, applied, integrators_next), applied],
+                       ["s", "reference"], ["s_next", "applied"])
+
+
+@lru_cache(maxsize=16)
+def _vehicle_step(p: VehicleParameters, dt: float, substeps: int) -> ca.Function:
+    x = ca.SX.sym("x", NX)
+    u = ca.SX.sym("u", NU)
+    return ca.Function("vehicle_step", [x, u], [rk4(auv_ode(p), x, u, dt, substeps)],
+                       ["x", "u"], ["x_next"])
