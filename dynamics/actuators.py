@@ -14,8 +14,7 @@ import math
 import casadi as ca
 
 from dynamics.parameters import VehicleParameters
-
-Expr = ca.SX | ca.MX
+from dynamics.state import Expr
 
 
 def _clip(value: Expr, low: float | Expr, high: float | Expr) -> Expr:

@@ -24,8 +24,7 @@ import casadi as ca
 import numpy as np
 
 from dynamics.parameters import VehicleParameters
-
-Expr = ca.SX | ca.MX
+from dynamics.state import Expr
 
 #: integrator states of the autopilot: yaw-rate, pitch-rate, depth and speed errors
 N_INTEGRATORS = 4
@@ -38,13 +37,13 @@ class AutopilotGains:
     k_psi: float = 0.25      # 1/s, heading error -> yaw-rate reference
     k_r: float = 2.0         # rad / (rad/s), yaw-rate error -> rudder
     k_ri: float = 2.0        # rad / rad, integral of yaw-rate error -> rudder
-    k_v: float = -3.0        # rad/(m/s), sway velocity -> rudder (stabilises the yaw-sway mode)
+    k_v: float = -3.0        # rad/(m/s), sway velocity -> rudder (yaw-sway mode)
     k_z: float = 0.06        # rad/m, depth error -> pitch reference
     k_zi: float = 0.0005     # rad/(m s), integral of depth error -> pitch reference
     k_theta: float = 0.6     # 1/s, pitch error -> pitch-rate reference
     k_q: float = 2.0         # rad / (rad/s), pitch-rate error -> elevator
     k_qi: float = 2.0        # rad / rad, integral of pitch-rate error -> elevator
-    k_w: float = 3.0         # rad/(m/s), heave velocity -> elevator (stabilises the heave-pitch mode)
+    k_w: float = 3.0         # rad/(m/s), heave velocity -> elevator (heave-pitch mode)
     k_u: float = 20.0        # N/(m/s), speed error -> thrust
     k_ui: float = 2.0        # N/m, integral of speed error -> thrust
 

@@ -34,7 +34,8 @@ class DemoFigures:
     def lines(self) -> list[str]:
         """Human-readable figures, one per line."""
         return [
-            f"turning circle under autopilot (3 deg/s limit): radius {self.autopilot_turn_radius:.2f} m,"
+            "turning circle under autopilot (3 deg/s limit): radius"
+            f" {self.autopilot_turn_radius:.2f} m,"
             f" yaw rate {np.degrees(self.autopilot_turn_rate):.3f} deg/s",
             f"turning circle at full rudder (15 deg, open loop): radius"
             f" {self.full_rudder_turn_radius:.2f} m at {self.full_rudder_turn_speed:.3f} m/s",

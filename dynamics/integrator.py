@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import casadi as ca
 
-Expr = ca.SX | ca.MX
+from dynamics.state import Expr
 
 
 def rk4(f: ca.Function, x: Expr, u: Expr, dt: float | Expr, substeps: int = 1) -> Expr:

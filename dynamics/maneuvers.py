@@ -12,7 +12,7 @@ import numpy as np
 
 from dynamics.autopilot import limit_heading_command
 from dynamics.simulator import ClosedLoopSimulator, Rollout
-from dynamics.state import NX, PHI, PSI, Q, R, THETA, U, Z
+from dynamics.state import NX, PHI, PSI, THETA, Q, R, U, Z
 
 
 def cruise_state(depth: float, speed: float, heading: float = 0.0) -> np.ndarray:
@@ -58,7 +58,7 @@ def _steady_turn(states: np.ndarray) -> TurningCircle:
 def full_rudder_turn(sim: ClosedLoopSimulator, duration: float = 300.0) -> TurningCircle:
     """Open-loop turn at full rudder (+fin_max), thrust held at the cruise trim."""
     p = sim.params
-    n = int(round(duration / sim.dt))
+    n = round(duration / sim.dt)
     thrust = -p.Xuu * p.cruise_speed**2
     controls = np.tile([p.fin_max, 0.0, thrust], (n, 1))
     return _steady_turn(sim.open_loop(cruise_state(30.0, p.cruise_speed), controls))
@@ -71,7 +71,7 @@ def autopilot_turn(sim: ClosedLoopSimulator, duration: float = 300.0,
     p = sim.params
     s = sim.initial_state(cruise_state(30.0, p.cruise_speed))
     pieces = [s[None, :NX]]
-    steps = int(round(chunk / sim.dt))
+    steps = round(chunk / sim.dt)
     for _ in range(int(duration / chunk)):
         psi_cmd = limit_heading_command(s[PSI], s[PSI] + 2.0, p)
         roll = sim.rollout(s, np.array([psi_cmd, 30.0, p.cruise_speed]), steps)
@@ -124,7 +124,7 @@ def heading_step(sim: ClosedLoopSimulator, step: float = np.pi / 2,
     """Heading step of ``step`` (rad) from a settled straight run at 30 m."""
     s0 = _settled_start(sim, 30.0)
     ref = np.array([s0[PSI] + step, 30.0, sim.params.cruise_speed])
-    roll = sim.rollout(s0, ref, int(round(duration / sim.dt)))
+    roll = sim.rollout(s0, ref, round(duration / sim.dt))
     return _step_response(roll, np.unwrap(roll.states[:, PSI]), float(s0[PSI]), float(ref[0]))
 
 
@@ -134,7 +134,7 @@ def depth_step(sim: ClosedLoopSimulator, step: float = 20.0,
     s0 = _settled_start(sim, 30.0)
     target = 30.0 + step
     roll = sim.rollout(s0, np.array([0.0, target, sim.params.cruise_speed]),
-                       int(round(duration / sim.dt)))
+                       round(duration / sim.dt))
     return _step_response(roll, roll.states[:, Z], float(s0[Z]), target)
 
 
@@ -142,6 +142,6 @@ def steady_surge_speed(sim: ClosedLoopSimulator, thrust: float,
                        duration: float = 300.0) -> float:
     """Surge speed (m/s) after ``duration`` s of constant ``thrust`` (N) with zero fins,
     starting from rest at 30 m."""
-    n = int(round(duration / sim.dt))
+    n = round(duration / sim.dt)
     controls = np.tile([0.0, 0.0, thrust], (n, 1))
     return float(sim.open_loop(cruise_state(30.0, 0.0), controls)[-1, U])

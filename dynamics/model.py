@@ -24,9 +24,7 @@ import casadi as ca
 import numpy as np
 
 from dynamics.parameters import VehicleParameters
-from dynamics.state import NU, NX
-
-Expr = ca.SX | ca.MX
+from dynamics.state import NU, NX, Expr
 
 
 def J1(phi: Expr, theta: Expr, psi: Expr) -> Expr:
@@ -134,7 +132,7 @@ def state_derivative(x: Expr, controls: Expr, p: VehicleParameters) -> Expr:
 
 @lru_cache(maxsize=32)
 def auv_ode(p: VehicleParameters) -> ca.Function:
-    """The model as a CasADi function ``f(x[12], u[3]) -> x_dot[12]`` (SX, built once per vehicle)."""
+    """The model as a CasADi SX function ``f(x[12], u[3]) -> x_dot[12]``, built once per vehicle."""
     x = ca.SX.sym("x", NX)
     u = ca.SX.sym("u", NU)
     return ca.Function("auv_ode", [x, u], [state_derivative(x, u, p)], ["x", "u"], ["xdot"])

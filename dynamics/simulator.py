@@ -61,6 +61,7 @@ class ClosedLoopSimulator:
         self.step = _closed_loop_step(self.params, self.gains, dt, substeps)
         self.vehicle_step = _vehicle_step(self.params, dt, substeps)
         self._rollouts: dict[tuple[int, int], ca.Function] = {}
+        self._open_loops: dict[int, ca.Function] = {}
 
     def initial_state(self, x: np.ndarray) -> np.ndarray:
         """Closed-loop state for vehicle state ``x``: fins centred, thrust trimmed
@@ -115,8 +116,10 @@ class ClosedLoopSimulator:
 
     def open_loop(self, x0: np.ndarray, controls: np.ndarray) -> np.ndarray:
         """Vehicle states (N+1, 12) under given controls (N, 3), no autopilot."""
-        roll = self.vehicle_step.mapaccum("open_loop", controls.shape[0])
-        xs = np.asarray(roll(x0, controls.T)).T
+        n_steps = controls.shape[0]
+        if n_steps not in self._open_loops:
+            self._open_loops[n_steps] = self.vehicle_step.mapaccum("open_loop", n_steps)
+        xs = np.asarray(self._open_loops[n_steps](x0, controls.T)).T
         return np.vstack([x0, xs])
 
 

@@ -10,6 +10,8 @@ propeller force (N).
 
 from __future__ import annotations
 
+from typing import Any
+
 STATE_NAMES: tuple[str, ...] = (
     "x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r",
 )
@@ -26,3 +28,6 @@ RATES = slice(9, 12)
 
 X, Y, Z, PHI, THETA, PSI, U, V, W, P, Q, R = range(NX)
 RUDDER, ELEVATOR, THRUST = range(NU)
+
+#: A CasADi SX or MX expression (CasADi's stubs cannot type SX/MX-generic code).
+Expr = Any

@@ -1,0 +1,12 @@
+"""Shared fixtures: one compiled simulator per test session."""
+
+from __future__ import annotations
+
+import pytest
+
+from dynamics.simulator import ClosedLoopSimulator
+
+
+@pytest.fixture(scope="session")
+def sim() -> ClosedLoopSimulator:
+    return ClosedLoopSimulator()

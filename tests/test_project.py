@@ -1,0 +1,81 @@
+"""Project contracts: import layering, static checks, the CLI demo, no ../shared at run time."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+PACKAGES = ("dynamics", "planner", "service", "clients", "bench")
+
+
+def _tool(name: str) -> str:
+    found = shutil.which(name, path=str(Path(sys.executable).parent)) or shutil.which(name)
+    assert found, f"{name} is a dev dependency: pip install -e '.[dev]'"
+    return found
+
+
+def _run(*cmd: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
+
+
+def test_import_layers_contract_holds() -> None:
+    result = _run(_tool("lint-imports"), "--no-cache")
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "2 kept, 0 broken" in result.stdout
+
+
+def test_ruff_is_clean() -> None:
+    result = _run(_tool("ruff"), "check", *PACKAGES, "tests")
+    assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_mypy_is_clean() -> None:
+    result = _run(_tool("mypy"))
+    assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_no_code_reads_the_shared_folder() -> None:
+    offenders = []
+    for package in PACKAGES:
+        for path in (ROOT / package).rglob("*.py"):
+            if "../shared" in path.read_text(encoding="utf-8"):
+                offenders.append(str(path))
+    assert not offenders
+
+
+def test_public_scenarios_are_in_the_project() -> None:
+    names = sorted(p.stem for p in (ROOT / "examples" / "scenarios").glob("*.json"))
+    assert names == ["dynamic", "maze-like", "narrow-passage", "open-water", "unknown-static"]
+    for path in (ROOT / "examples" / "scenarios").glob("*.json"):
+        scenario = json.loads(path.read_text(encoding="utf-8"))
+        assert {"bounds", "start", "goal", "obstacles"} <= set(scenario)
+
+
+def test_cli_demo_prints_figures_and_writes_png(tmp_path: Path) -> None:
+    plot = tmp_path / "demo.png"
+    env = dict(os.environ, MPLBACKEND="Agg")
+    result = subprocess.run([sys.executable, "-m", "service.cli", "demo", "--plot", str(plot)],
+                            cwd=ROOT, capture_output=True, text=True, timeout=300, env=env)
+    assert result.returncode == 0, result.stderr
+    assert "radius 29." in result.stdout
+    assert "depth step 30 -> 50 m" in result.stdout
+    assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_cli_rejects_unknown_command() -> None:
+    result = subprocess.run([sys.executable, "-m", "service.cli", "fly"], cwd=ROOT,
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode != 0
+    assert "invalid choice" in result.stderr
+
+
+@pytest.mark.parametrize("figure", ["29.5 m", "2.55 m", "1.088 m/s"])
+def test_readme_states_the_documented_figures(figure: str) -> None:
+    assert figure in (ROOT / "README.md").read_text(encoding="utf-8")
