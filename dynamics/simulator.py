@@ -33,13 +33,19 @@ ACTUATORS = slice(NX, NX + NU)
 @dataclass(frozen=True)
 class Rollout:
     """A simulated trajectory: ``states[k]`` at ``t[k]``; ``controls[k]`` (rudder rad,
-    elevator rad, thrust N) is held over ``[t[k], t[k+1])``; ``final`` is the
-    closed-loop state (19) at the end, for continuing the simulation."""
+    elevator rad, thrust N) is held over ``[t[k], t[k+1])``; ``closed_loop[k]`` is
+    the full closed-loop state (19) at ``t[k]``, to continue the simulation from
+    any sample."""
 
     t: np.ndarray
     states: np.ndarray
     controls: np.ndarray
-    final: np.ndarray
+    closed_loop: np.ndarray
+
+    @property
+    def final(self) -> np.ndarray:
+        """Closed-loop state (19) at the end."""
+        return self.closed_loop[-1]
 
 
 class ClosedLoopSimulator:
@@ -87,10 +93,9 @@ class ClosedLoopSimulator:
         """
         refs = _reference_matrix(reference, n_steps)
         s_next, applied = self._rollout_function(n_steps, 1)(s0, refs.T)
-        s_next = np.asarray(s_next).T
-        states = np.vstack([np.asarray(s0)[:NX], s_next[:, :NX]])
+        closed_loop = np.vstack([np.asarray(s0, dtype=float), np.asarray(s_next).T])
         t = self.dt * np.arange(n_steps + 1)
-        return Rollout(t, states, np.asarray(applied).T, s_next[-1].copy())
+        return Rollout(t, closed_loop[:, :NX], np.asarray(applied).T, closed_loop)
 
     def rollout_batch(self, s0: np.ndarray, reference: np.ndarray,
                       n_steps: int) -> tuple[np.ndarray, np.ndarray]:

@@ -1,0 +1,129 @@
+"""RKP: the randomized kinodynamic planner (Algorithm 1 of the seed paper).
+
+A kinodynamic RRT whose edges are closed-loop simulations of the 6-DOF
+vehicle (:class:`planner.steer.Steer`).  Random states are drawn with a
+Mersenne Twister (``numpy.random.MT19937``, the paper's RNG), uniformly in
+the bounds with a goal bias; the nearest vertex minimises the Euclidean
+distance (lambda = 2) plus ``heading_weight`` times the turn the vertex
+would need towards the sample, over the ``neighbours`` nearest vertices of
+the grid index.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from dynamics.simulator import ClosedLoopSimulator
+from planner.problem import PlanningProblem
+from planner.result import PlanResult, Waypoints, concatenate
+from planner.status import PlanStatus
+from planner.steer import Steer
+from planner.termination import Termination
+from planner.tree import Tree
+
+
+@dataclass(frozen=True)
+class RKPSettings:
+    """Planner settings; lengths in m, times in s, angles in rad."""
+
+    seed: int = 0
+    time_budget: float = 30.0
+    max_iterations: int = 50_000
+    step: float = 30.0              # the paper's Delta q
+    goal_bias: float = 0.1          # probability of sampling the goal centre
+    heading_weight: float = 10.0    # m of metric per rad of turn towards the sample
+    neighbours: int = 8             # candidates ranked by the full metric
+
+
+def _wrap(angle: float) -> float:
+    return math.atan2(math.sin(angle), math.cos(angle))
+
+
+class RKPlanner:
+    """Grow a kinodynamic tree from the start until an edge enters the goal ball."""
+
+    def __init__(self, problem: PlanningProblem, settings: RKPSettings | None = None,
+                 sim: ClosedLoopSimulator | None = None) -> None:
+        self.problem = problem
+        self.settings = settings or RKPSettings()
+        self.sim = sim or ClosedLoopSimulator(problem.vehicle)
+        self.steer = Steer(self.sim, problem.checker, self.settings.step, problem.goal,
+                           problem.goal_radius)
+
+    def _sample(self, rng: np.random.Generator) -> np.ndarray:
+        sc = self.problem.scenario
+        if rng.random() < self.settings.goal_bias:
+            return sc.goal_position.copy()
+        return rng.uniform(sc.bounds_min, sc.bounds_max)
+
+    def _nearest(self, tree: Tree, target: np.ndarray) -> int:
+        best, best_cost = 0, math.inf
+        for i in tree.index.near(target, self.settings.neighbours):
+            delta = target - tree.position(int(i))
+            turn = abs(_wrap(math.atan2(delta[1], delta[0]) - tree.heading(int(i))))
+            cost = float(np.linalg.norm(delta)) + self.settings.heading_weight * turn
+            if cost < best_cost:
+                best, best_cost = int(i), cost
+        return best
+
+    def solve(self) -> PlanResult:
+        """Plan; the outcome is a status, never an exception."""
+        s = self.settings
+        rng = np.random.Generator(np.random.MT19937(s.seed))
+        termination = Termination(s.time_budget, s.max_iterations)
+        tree = Tree(self.sim.initial_state(self.problem.start_state), cell=s.step)
+        goal = self.problem.goal
+        best, best_distance = 0, float(np.linalg.norm(tree.position(0) - goal))
+        iteration, reached, stop = 0, False, None
+        while not reached:
+            stop = termination.reason(iteration)
+            if stop:
+                break
+            iteration += 1
+            target = self._sample(rng)
+            parent = self._nearest(tree, target)
+            grown = self.steer(tree.closed_loop[parent], target)
+            if grown.edge is None:
+                continue
+            duration = self.sim.dt * len(grown.edge.controls)
+            child = tree.add(parent, grown.edge, duration)
+            distance = float(np.linalg.norm(tree.position(child) - goal))
+            if distance < best_distance:
+                best, best_distance = child, distance
+            reached = grown.reached_goal
+            if reached:
+                best, best_distance = child, distance
+        return self._result(tree, best, best_distance, reached, iteration, stop,
+                            termination.elapsed())
+
+    def _result(self, tree: Tree, best: int, best_distance: float, reached: bool,
+                iterations: int, stop: str | None, elapsed: float) -> PlanResult:
+        stats = {
+            "planner": "RKP", "seed": self.settings.seed, "step_m": self.settings.step,
+            "offspring_vertices": len(tree), "iterations": iterations,
+            "planning_time_s": round(elapsed, 4), "termination": stop or "goal_reached",
+            "best_distance_to_goal_m": round(best_distance, 3),
+        }
+        edges = tuple(e.states[:, :3] for e in tree.edges if e is not None)
+        if best == 0:
+            return PlanResult(PlanStatus.TIMEOUT,
+                              f"no edge could be grown from the start ({stop})",
+                              stats=stats, tree_edges=edges)
+        branch = tree.branch(best)
+        pieces = [(e.states, e.controls) for e in (tree.edges[i] for i in branch[1:])
+                  if e is not None]
+        trajectory = concatenate(pieces, self.sim.dt)
+        waypoints = Waypoints(np.array([tree.position(i) for i in branch]),
+                              np.array([tree.heading(i) for i in branch]),
+                              np.array([tree.time[i] for i in branch]))
+        stats.update(path_length_m=round(trajectory.length, 3),
+                     duration_s=round(trajectory.duration, 3), waypoints=len(branch))
+        if reached:
+            return PlanResult(PlanStatus.EXACT, "goal reached", trajectory, waypoints,
+                              stats, edges)
+        return PlanResult(PlanStatus.APPROXIMATE,
+                          f"goal not reached ({stop}): closest approach {best_distance:.1f} m"
+                          f" from the goal centre", trajectory, waypoints, stats, edges)
