@@ -21,6 +21,7 @@ import numpy as np
 
 from dynamics.actuators import actuator_step
 from dynamics.autopilot import N_INTEGRATORS, AutopilotGains, autopilot
+from dynamics.compiled import VM_BACKEND, compile_function
 from dynamics.integrator import rk4
 from dynamics.model import auv_ode
 from dynamics.parameters import VehicleParameters
@@ -51,20 +52,23 @@ class Rollout:
 class ClosedLoopSimulator:
     """The vehicle under its autopilot, with step ``dt`` (s) and RK4 ``substeps``.
 
-    Build one per vehicle and reuse it: construction compiles the CasADi
-    functions, calls only evaluate them.
+    Build one per vehicle and reuse it: construction builds (and, with
+    ``compiled``, compiles to C: see :mod:`dynamics.compiled`) the step
+    function; calls only evaluate it.  ``backend`` says which ran.
     """
 
     def __init__(self, params: VehicleParameters | None = None,
                  gains: AutopilotGains | None = None, dt: float = 0.1,
-                 substeps: int = 1) -> None:
+                 substeps: int = 1, compiled: bool = True) -> None:
         if dt <= 0.0:
             raise ValueError("dt must be positive")
         self.params = params or VehicleParameters.default()
         self.gains = gains or AutopilotGains()
         self.dt = dt
         self.substeps = substeps
-        self.step = _closed_loop_step(self.params, self.gains, dt, substeps)
+        symbolic = _closed_loop_step(self.params, self.gains, dt, substeps)
+        self.step, self.backend = compile_function(symbolic) if compiled else (symbolic,
+                                                                                VM_BACKEND)
         self.vehicle_step = _vehicle_step(self.params, dt, substeps)
         self._rollouts: dict[tuple[int, int], ca.Function] = {}
         self._open_loops: dict[int, ca.Function] = {}
@@ -93,9 +97,9 @@ class ClosedLoopSimulator:
         """
         refs = _reference_matrix(reference, n_steps)
         s_next, applied = self._rollout_function(n_steps, 1)(s0, refs.T)
-        closed_loop = np.vstack([np.asarray(s0, dtype=float), np.asarray(s_next).T])
+        closed_loop = np.vstack([np.asarray(s0, dtype=float), s_next.full().T])
         t = self.dt * np.arange(n_steps + 1)
-        return Rollout(t, closed_loop[:, :NX], np.asarray(applied).T, closed_loop)
+        return Rollout(t, closed_loop[:, :NX], applied.full().T, closed_loop)
 
     def rollout_batch(self, s0: np.ndarray, reference: np.ndarray,
                       n_steps: int) -> tuple[np.ndarray, np.ndarray]:
@@ -114,9 +118,9 @@ class ClosedLoopSimulator:
         batch = s0.shape[0]
         refs = np.repeat(reference, n_steps, axis=0).T  # 3 x (B * n_steps)
         s_next, applied = self._rollout_function(n_steps, batch)(s0.T, refs)
-        s_next = np.asarray(s_next).T.reshape(batch, n_steps, NS)
+        s_next = s_next.full().T.reshape(batch, n_steps, NS)
         states = np.concatenate([s0[:, None, :NX], s_next[:, :, :NX]], axis=1)
-        controls = np.asarray(applied).T.reshape(batch, n_steps, NU)
+        controls = applied.full().T.reshape(batch, n_steps, NU)
         return states, controls
 
     def open_loop(self, x0: np.ndarray, controls: np.ndarray) -> np.ndarray:
@@ -124,7 +128,7 @@ class ClosedLoopSimulator:
         n_steps = controls.shape[0]
         if n_steps not in self._open_loops:
             self._open_loops[n_steps] = self.vehicle_step.mapaccum("open_loop", n_steps)
-        xs = np.asarray(self._open_loops[n_steps](x0, controls.T)).T
+        xs = self._open_loops[n_steps](x0, controls.T).full().T
         return np.vstack([x0, xs])
 
 

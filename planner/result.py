@@ -50,7 +50,7 @@ def concatenate(pieces: list[tuple[np.ndarray, np.ndarray]], dt: float) -> Traje
     states = [pieces[0][0][:1]] + [s[1:] for s, _ in pieces]
     controls = [c for _, c in pieces]
     all_states = np.vstack(states)
-    all_controls = np.vstack(controls + [controls[-1][-1:]])
+    all_controls = np.vstack([*controls, controls[-1][-1:]])
     return Trajectory(dt * np.arange(len(all_states)), all_states, all_controls)
 
 

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-from enum import Enum
+from enum import StrEnum
 
 
-class PlanStatus(str, Enum):
+class PlanStatus(StrEnum):
     """What a planning call achieved.
 
     ``EXACT`` is the only success: the trajectory ends inside the goal ball.

@@ -1,19 +1,27 @@
 """The ``rksp`` command line.
 
-``rksp demo [--plot PATH]`` flies the dynamics demo on the built-in
-vehicle.  Later issues add ``plan`` and ``simulate``; each sub-command is
-a thin wrapper over a library call and exits non-zero with a message on
-failure.
+- ``rksp demo [--plot PATH]``: the dynamics demo on the built-in vehicle.
+- ``rksp plan SCENARIO.json [--seed N] [--time-budget S] [--no-refine]
+  [-o plan.json] [--plot plan.png]``: plan with RKP; exit 0 on EXACT,
+  1 when the goal was not reached, 2 on invalid input.
+
+Each sub-command is a thin wrapper over a library call.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from dynamics.demo import run_demo
+from planner.problem import PlanningProblem, build_problem
+from planner.rkp import RKPlanner, RKPSettings
+
+EXIT_OK, EXIT_NOT_REACHED, EXIT_INVALID = 0, 1, 2
 
 
 def _demo(args: argparse.Namespace) -> int:
@@ -22,7 +30,55 @@ def _demo(args: argparse.Namespace) -> int:
         print(line)
     if args.plot is not None:
         print(f"plot written to {args.plot}")
-    return 0
+    return EXIT_OK
+
+
+def _read_json(path: Path) -> Any:
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise SystemExit(_fail(f"{path}: no such file")) from None
+    except json.JSONDecodeError as err:
+        raise SystemExit(_fail(f"{path}: not valid JSON ({err})")) from None
+
+
+def _fail(message: str) -> int:
+    print(f"rksp: {message}", file=sys.stderr)
+    return EXIT_INVALID
+
+
+def _write(payload: dict[str, Any], output: Path | None) -> None:
+    if output is not None:
+        output.parent.mkdir(parents=True, exist_ok=True)
+        output.write_text(json.dumps(payload), encoding="utf-8")
+
+
+def _plan(args: argparse.Namespace) -> int:
+    problem = build_problem(_read_json(args.scenario))
+    if not isinstance(problem, PlanningProblem):
+        _write({"status": problem.status.value, "message": problem.message,
+                "trajectory": [], "waypoints": [], "stats": {}}, args.output)
+        return _fail(f"{problem.status.value}: {problem.message}")
+    settings = RKPSettings(seed=args.seed, time_budget=args.time_budget,
+                           max_iterations=args.max_iterations)
+    result = RKPlanner(problem, settings).solve()
+    payload = result.to_json()
+    payload["stats"]["refinement"] = {
+        "accepted": False,
+        "reason": "skipped (--no-refine)" if args.no_refine
+        else "not available in this version: the NPO refinement is not implemented yet",
+    }
+    _write(payload, args.output)
+    if args.plot is not None:
+        from service.plots import plot_plan
+
+        plot_plan(args.plot, problem.scenario, result)
+    stats = result.stats
+    print(f"{result.status.value}: {result.message}; {stats['offspring_vertices']} vertices,"
+          f" {stats['iterations']} iterations, {stats['planning_time_s']:.2f} s"
+          + (f", path {stats['path_length_m']:.0f} m / {stats['duration_s']:.0f} s"
+             if "path_length_m" in stats else ""))
+    return EXIT_OK if result.status.is_success else EXIT_NOT_REACHED
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -33,14 +89,30 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--plot", type=Path, default=Path("rksp-demo.png"),
                       help="PNG to write (default: rksp-demo.png)")
     demo.set_defaults(handler=_demo)
+    plan = sub.add_parser("plan", help="plan a trajectory for a scenario file")
+    plan.add_argument("scenario", type=Path, help="scenario JSON (docs/scenario-format.md)")
+    plan.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    plan.add_argument("--time-budget", type=float, default=30.0,
+                      help="planning wall-time budget in s (default 30)")
+    plan.add_argument("--max-iterations", type=int, default=50_000,
+                      help="iteration cap (default 50000)")
+    plan.add_argument("--no-refine", action="store_true",
+                      help="skip the NPO refinement (currently always skipped)")
+    plan.add_argument("-o", "--output", type=Path, help="write the plan JSON here")
+    plan.add_argument("--plot", type=Path, help="write a PNG plot here")
+    plan.set_defaults(handler=_plan)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``rksp`` console script."""
-    args = build_parser().parse_args(argv)
-    handler = args.handler
-    return int(handler(args))
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "time_budget", 1.0) <= 0:
+        parser.error("--time-budget must be positive")
+    if getattr(args, "max_iterations", 1) < 1:
+        parser.error("--max-iterations must be >= 1")
+    return int(args.handler(args))
 
 
 if __name__ == "__main__":

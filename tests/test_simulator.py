@@ -81,3 +81,14 @@ def test_rollout_rejects_a_misshapen_reference(sim: ClosedLoopSimulator) -> None
 def test_heading_command_limited_to_30_deg(psi: float, desired: float, expected: float,
                                           sim: ClosedLoopSimulator) -> None:
     assert limit_heading_command(psi, desired, sim.params) == pytest.approx(expected)
+
+
+def test_compiled_step_agrees_with_the_casadi_vm(sim: ClosedLoopSimulator) -> None:
+    assert sim.backend == "compiled-c"  # gcc is part of the machine set-up
+    vm = ClosedLoopSimulator(compiled=False)
+    s0 = sim.initial_state(mv.cruise_state(30.0, 1.5))
+    ref_ = np.array([2.0, 60.0, 1.54])
+    a = sim.rollout(s0, ref_, 500).closed_loop
+    b = vm.rollout(s0, ref_, 500).closed_loop
+    assert vm.backend == "casadi-vm"
+    assert np.allclose(a, b, rtol=1e-10, atol=1e-10)
