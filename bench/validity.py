@@ -22,7 +22,8 @@ def edge_check_time(n_obstacles: int, rng: np.random.Generator, repeats: int = 4
                                  "center": rng.uniform(-450, 450, 3).tolist(), "radius": 3.0},
                                 f"o{i}") for i in range(n_obstacles)]
     checker = ValidityChecker(obstacles, 2.0, np.full(3, -500.0), np.full(3, 500.0))
-    paths = [np.linspace(p, [*p, 30.0, 0, 0], 200) for p in rng.uniform(-400, 400, (repeats, 3))]
+    starts = rng.uniform(-400, 400, (repeats, 3))
+    paths = [np.linspace(p, p + np.array([30.0, 0, 0]), 200) for p in starts]
     started = time.perf_counter()
     for path in paths:
         checker.valid_prefix(path)

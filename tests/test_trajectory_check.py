@@ -11,7 +11,7 @@ def _straight(scenario: dict, n: int = 50) -> list[dict]:
     start = np.asarray(scenario["start"]["position"], float)
     samples = []
     for k in range(n):
-        samples.append({"t": 0.5 * k, "position": ([*start, 0.77 * k, 0, 0]).tolist(),
+        samples.append({"t": 0.5 * k, "position": (start + np.array([0.77 * k, 0, 0])).tolist(),
                         "attitude": [0.0, 0.0, 0.0], "velocity": [1.54, 0.0, 0.0],
                         "rates": [0.0, 0.0, 0.0],
                         "controls": {"rudder": 0.0, "elevator": 0.0, "thrust": 10.0}})
