@@ -9,7 +9,8 @@ Three decoupled cascades, evaluated once per control step ``dt``:
   +-pitch_rate_max)``, then a PI loop on the Euler pitch rate drives the elevator;
 - speed: thrust = drag feed-forward ``-Xuu u_cmd^2`` plus PI on surge speed.
 
-Limits (Table 1): commanded pitch +-12 deg, pitch and yaw rate references
+Limits (Table 1): commanded pitch +-12 deg (the reference is held 0.5 deg
+inside, so the actual pitch stays within +-12 deg), pitch and yaw rate references
 +-3 deg/s, fins +-15 deg.  Every integrator uses clamping anti-windup: it
 only integrates while the output it feeds is not saturated.  The +-30 deg
 per-command heading limit belongs to guidance (:func:`limit_heading_command`),
@@ -45,6 +46,7 @@ class AutopilotGains:
     k_qi: float = 2.0        # rad / rad, integral of pitch-rate error -> elevator
     k_w: float = 3.0         # rad/(m/s), heave velocity -> elevator (heave-pitch mode)
     k_u: float = 20.0        # N/(m/s), speed error -> thrust
+    pitch_margin: float = 0.008726646259971648  # rad (0.5 deg) kept below the pitch limit
     k_ui: float = 2.0        # N/m, integral of speed error -> thrust
 
 
@@ -102,8 +104,10 @@ def autopilot(x: Expr, integrators: Expr, reference: Expr, dt: float, p: Vehicle
                                         g.k_r, g.k_ri, p.fin_max, dt)
 
     depth_error = z_cmd - x[2]
+    # the reference stays pitch_margin inside the limit, so the pitch loop's small
+    # overshoot keeps the actual pitch within +-pitch_cmd_max
     pitch_ref_neg, i_z = _pi_with_clamping(depth_error, integrators[2], g.k_z,
-                                           g.k_zi, p.pitch_cmd_max, dt)
+                                           g.k_zi, p.pitch_cmd_max - g.pitch_margin, dt)
     theta_rate_ref = _sat(g.k_theta * (-pitch_ref_neg - theta), p.pitch_rate_max)
     # Muuds < 0: positive elevator pitches nose down, hence the minus sign.
     elevator_neg, i_q = _pi_with_clamping(theta_rate_ref - theta_rate, integrators[1],

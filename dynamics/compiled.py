@@ -14,6 +14,7 @@ fails silently.
 
 from __future__ import annotations
 
+import ctypes
 import hashlib
 import logging
 import os
@@ -23,6 +24,7 @@ import tempfile
 from pathlib import Path
 
 import casadi as ca
+import numpy as np
 
 LOG = logging.getLogger(__name__)
 FLAGS = ("-O3", "-fPIC", "-shared")
@@ -55,18 +57,12 @@ def _generate(function: ca.Function, directory: Path) -> Path:
     return directory / name
 
 
-def compile_function(function: ca.Function) -> tuple[ca.Function, str]:
-    """The function as compiled C when possible, else itself.
-
-    Returns
-    -------
-    function : a CasADi function with the same signature.
-    backend : ``"compiled-c"`` or ``"casadi-vm"``.
-    """
+def _shared_object(function: ca.Function) -> Path | None:
+    """Compile ``function`` to a cached shared object; None when that is impossible."""
     compiler = _compiler()
     if compiler is None:
         LOG.warning("no C compiler found: %s runs on the CasADi VM", function.name())
-        return function, VM_BACKEND
+        return None
     with tempfile.TemporaryDirectory() as tmp:
         source = _generate(function, Path(tmp))
         text = source.read_bytes()
@@ -80,6 +76,64 @@ def compile_function(function: ca.Function) -> tuple[ca.Function, str]:
             if result.returncode != 0:
                 LOG.warning("compiling %s failed, using the CasADi VM: %s",
                             function.name(), result.stderr.strip()[:500])
-                return function, VM_BACKEND
+                return None
             partial.replace(target)
-    return ca.external(function.name(), str(target)), C_BACKEND
+    return target
+
+
+def compile_function(function: ca.Function) -> tuple[ca.Function, str]:
+    """The function as compiled C when possible, else itself.
+
+    Returns
+    -------
+    function : a CasADi function with the same signature.
+    backend : ``"compiled-c"`` or ``"casadi-vm"``.
+    """
+    library = _shared_object(function)
+    if library is None:
+        return function, VM_BACKEND
+    return ca.external(function.name(), str(library)), C_BACKEND
+
+
+class NativeFunction:
+    """A compiled, dense CasADi function called through ctypes on numpy arrays.
+
+    Skips CasADi's DM conversions, which cost as much as a 250-step rollout.
+    Not thread-safe: one instance owns one work buffer.
+    """
+
+    def __init__(self, function: ca.Function, library: Path) -> None:
+        for i in range(function.n_in()):
+            if not function.sparsity_in(i).is_dense():
+                raise ValueError(f"{function.name()}: input {i} is not dense")
+        self._entry = getattr(ctypes.CDLL(str(library)), function.name())
+        self._entry.restype = ctypes.c_int
+        self._arg = (ctypes.c_void_p * function.sz_arg())()
+        self._res = (ctypes.c_void_p * function.sz_res())()
+        self._iw = np.zeros(max(function.sz_iw(), 1), dtype=np.int64)
+        self._w = np.zeros(max(function.sz_w(), 1))
+        self.shapes_in = [function.size_in(i) for i in range(function.n_in())]
+        self.shapes_out = [function.size_out(i) for i in range(function.n_out())]
+        self.name = function.name()
+
+    def __call__(self, *inputs: np.ndarray) -> list[np.ndarray]:
+        """Evaluate; inputs and outputs are column-major (CasADi's layout) arrays."""
+        held = []
+        for i, (value, shape) in enumerate(zip(inputs, self.shapes_in, strict=True)):
+            array = np.asfortranarray(np.asarray(value, dtype=float).reshape(shape, order="F"))
+            held.append(array)
+            self._arg[i] = array.ctypes.data
+        outputs = [np.empty(shape, order="F") for shape in self.shapes_out]
+        for i, array in enumerate(outputs):
+            self._res[i] = array.ctypes.data
+        status = self._entry(self._arg, self._res, self._iw.ctypes.data_as(ctypes.c_void_p),
+                             self._w.ctypes.data_as(ctypes.c_void_p), 0)
+        if status != 0:
+            raise RuntimeError(f"{self.name} returned {status}")
+        return outputs
+
+
+def compile_native(function: ca.Function) -> NativeFunction | None:
+    """``function`` compiled and wrapped as a :class:`NativeFunction`, or None."""
+    library = _shared_object(function)
+    return None if library is None else NativeFunction(function, library)

@@ -21,7 +21,13 @@ import numpy as np
 
 from dynamics.actuators import actuator_step
 from dynamics.autopilot import N_INTEGRATORS, AutopilotGains, autopilot
-from dynamics.compiled import VM_BACKEND, compile_function
+from dynamics.compiled import (
+    C_BACKEND,
+    VM_BACKEND,
+    NativeFunction,
+    compile_function,
+    compile_native,
+)
 from dynamics.integrator import rk4
 from dynamics.model import auv_ode
 from dynamics.parameters import VehicleParameters
@@ -72,6 +78,8 @@ class ClosedLoopSimulator:
         self.vehicle_step = _vehicle_step(self.params, dt, substeps)
         self._rollouts: dict[tuple[int, int], ca.Function] = {}
         self._open_loops: dict[int, ca.Function] = {}
+        self._native: dict[int, NativeFunction | None] = {}
+        self._symbolic = symbolic
 
     def initial_state(self, x: np.ndarray) -> np.ndarray:
         """Closed-loop state for vehicle state ``x``: fins centred, thrust trimmed
@@ -96,10 +104,24 @@ class ClosedLoopSimulator:
         row held for the whole rollout or one row per step, shape (n_steps, 3).
         """
         refs = _reference_matrix(reference, n_steps)
-        s_next, applied = self._rollout_function(n_steps, 1)(s0, refs.T)
-        closed_loop = np.vstack([np.asarray(s0, dtype=float), s_next.full().T])
+        native = self._native_rollout(n_steps)
+        if native is not None:
+            s_next, applied = native(s0, refs.T)
+        else:
+            s_dm, applied_dm = self._rollout_function(n_steps, 1)(s0, refs.T)
+            s_next, applied = s_dm.full(), applied_dm.full()
+        closed_loop = np.vstack([np.asarray(s0, dtype=float), s_next.T])
         t = self.dt * np.arange(n_steps + 1)
-        return Rollout(t, closed_loop[:, :NX], applied.full().T, closed_loop)
+        return Rollout(t, closed_loop[:, :NX], applied.T, closed_loop)
+
+    def _native_rollout(self, n_steps: int) -> NativeFunction | None:
+        """A ctypes-called C rollout of ``n_steps`` (compiled backend only)."""
+        if self.backend != C_BACKEND:
+            return None
+        if n_steps not in self._native:
+            rollout = self._symbolic.mapaccum(f"rollout_{n_steps}", n_steps)
+            self._native[n_steps] = compile_native(rollout)
+        return self._native[n_steps]
 
     def rollout_batch(self, s0: np.ndarray, reference: np.ndarray,
                       n_steps: int) -> tuple[np.ndarray, np.ndarray]:

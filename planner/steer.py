@@ -19,7 +19,7 @@ import numpy as np
 
 from dynamics.autopilot import limit_heading_command
 from dynamics.simulator import ClosedLoopSimulator
-from dynamics.state import PSI
+from dynamics.state import PSI, THETA
 from planner.tree import Edge
 from planner.validity import ValidityChecker
 
@@ -70,11 +70,14 @@ class Steer:
         travelled = np.linalg.norm(positions - positions[0], axis=1)
         beyond = np.nonzero(travelled >= self.step)[0]
         end = int(beyond[0]) if len(beyond) else self.n_steps
-        valid = self.checker.valid_prefix(positions[:end + 1])
-        if valid < end + 1:
+        steep = np.nonzero(np.abs(roll.states[:end + 1, THETA])
+                           > self.sim.params.pitch_cmd_max)[0]
+        if len(steep):
+            end = int(steep[0]) - 1 - self.backoff_steps
+        if end >= 1 and (valid := self.checker.valid_prefix(positions[:end + 1])) < end + 1:
             end = valid - 1 - self.backoff_steps
-            if end < 1 or travelled[end] < self.min_fraction * self.step:
-                return SteerResult(None, False)
+        if end < 1 or travelled[end] < self.min_fraction * min(self.step, travelled.max()):
+            return SteerResult(None, False)
         inside = np.nonzero(np.linalg.norm(positions[:end + 1] - self.goal, axis=1)
                             <= self.goal_radius)[0]
         reached = len(inside) > 0

@@ -5,18 +5,20 @@ Collision checking is python-fcl over a broad-phase manager
 obstacles near it, not with all obstacles.
 
 Clearance is honoured by swept volumes, not by inflating obstacles: a
-path (the vehicle's reference point) is the polyline through its samples,
-cut into chords of at most ``chord`` metres, and each chord is an FCL
-capsule of radius ``clearance + sagitta``.  A capsule touches an obstacle
-exactly when its chord passes within that radius of the obstacle surface,
-so boxes keep sharp edges and clearance is exact on every shape.  The
-``sagitta`` term covers the curve between samples: the vehicle's tightest
-autopilot turn has a 29 m radius, so the arc leaves a chord of 0.8 m by
-at most ``0.8^2 / (8 * 25) = 3.2 mm``.
+path (the vehicle's reference point) is cut into chords of about
+``CHORD`` metres of arc, and each chord is an FCL capsule of radius
+``clearance + deviation``, where ``deviation`` is the largest distance of
+the chord's own samples from it (plus a sagitta bound for the arc between
+two samples, 0.15 m apart at cruise: under 2 mm even at the 2.6 m
+full-rudder turning radius).  A capsule touches an obstacle exactly when
+its chord passes within that radius of the surface, so boxes keep sharp
+edges and clearance is exact on every shape, conservative by the
+deviation (a few mm).
 """
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 
 import fcl
@@ -24,10 +26,12 @@ import numpy as np
 
 from planner.scenario import Obstacle
 
-#: longest chord of a swept path check (m)
+#: chord of the fine swept-path check (m)
 CHORD = 0.8
-#: radius (m) below which no autopilot-flown path curves; bounds the sagitta
-MIN_TURN_RADIUS = 25.0
+#: chord of the coarse first pass (m)
+COARSE_CHORD = 6.0
+#: radius (m) bounding the curvature between two consecutive samples (0.1 s apart)
+MIN_TURN_RADIUS = 2.0
 
 
 def _rotation_z(yaw: float) -> np.ndarray:
@@ -48,8 +52,8 @@ def collision_object(obstacle: Obstacle, t: float = 0.0) -> fcl.CollisionObject:
 
 
 def _chord_capsules(starts: np.ndarray, ends: np.ndarray,
-                    radius: float) -> list[fcl.CollisionObject]:
-    """FCL capsules (axis along local z) whose axes run from ``starts[i]`` to ``ends[i]``."""
+                    radii: np.ndarray) -> list[fcl.CollisionObject]:
+    """FCL capsules (axis along local z) from ``starts[i]`` to ``ends[i]``, radius ``radii[i]``."""
     axis = ends - starts
     length = np.maximum(np.linalg.norm(axis, axis=1), 1e-9)
     z = axis / length[:, None]
@@ -59,7 +63,7 @@ def _chord_capsules(starts: np.ndarray, ends: np.ndarray,
     y = np.cross(z, x)
     rotations = np.stack([x, y, z], axis=2)
     centres = 0.5 * (starts + ends)
-    return [fcl.CollisionObject(fcl.Capsule(radius, float(length[i])),
+    return [fcl.CollisionObject(fcl.Capsule(max(float(radii[i]), 1e-9), float(length[i])),
                                 fcl.Transform(rotations[i], centres[i]))
             for i in range(len(starts))]
 
@@ -84,7 +88,7 @@ class ValidityChecker:
         self._manager = fcl.DynamicAABBTreeCollisionManager()
         self._manager.registerObjects(self._objects)
         self._manager.setup()
-        self._radius = self.clearance + CHORD**2 / (8.0 * MIN_TURN_RADIUS)
+        self._radius = self.clearance
 
     def in_bounds(self, positions: np.ndarray) -> np.ndarray:
         """Boolean per position (N, 3): inside the bounds box."""
@@ -131,7 +135,9 @@ class ValidityChecker:
         """Number of leading samples of a path (N, 3) that form a valid polyline.
 
         ``positions[0]`` is taken as valid (a tree vertex already checked).
-        Returns ``N`` when the whole path is valid.
+        Returns ``N`` when the whole path is valid.  A coarse pass (chords of
+        ``COARSE_CHORD``) clears most of a path at once; only coarse pieces that
+        touch an obstacle are re-checked with fine chords.
         """
         n = len(positions)
         outside = np.nonzero(~self.in_bounds(positions))[0]
@@ -143,23 +149,54 @@ class ValidityChecker:
         if not self._touches(fcl.CollisionObject(fcl.Box(*(high - low)),
                                                  fcl.Transform(0.5 * (low + high)))):
             return limit
-        marks = _checkpoints(checked)
-        capsules = _chord_capsules(checked[marks[:-1]], checked[marks[1:]], self._radius)
-        for a, capsule in zip(marks[:-1], capsules, strict=True):
-            if self._touches(capsule):
-                return a + 1
+        coarse = _checkpoints(checked, COARSE_CHORD)
+        for a, b in itertools.pairwise(coarse):
+            if not self._chain_touches(checked, np.array([a, b])):
+                continue
+            fine = a + _checkpoints(checked[a:b + 1], CHORD)
+            hit = self._first_touch(checked, fine)
+            if hit is not None:
+                return hit + 1
         return limit
 
+    def _capsules(self, positions: np.ndarray, marks: np.ndarray) -> list[fcl.CollisionObject]:
+        deviation = _chord_deviation(positions, marks)
+        return _chord_capsules(positions[marks[:-1]], positions[marks[1:]],
+                               self._radius + deviation)
 
-def _checkpoints(positions: np.ndarray) -> list[int]:
-    """Indices along a path such that consecutive ones are at most ``CHORD`` apart
-    in arc length (always includes the first and last)."""
+    def _chain_touches(self, positions: np.ndarray, marks: np.ndarray) -> bool:
+        return any(self._touches(c) for c in self._capsules(positions, marks))
+
+    def _first_touch(self, positions: np.ndarray, marks: np.ndarray) -> int | None:
+        for start, capsule in zip(marks[:-1], self._capsules(positions, marks), strict=True):
+            if self._touches(capsule):
+                return int(start)
+        return None
+
+
+def _checkpoints(positions: np.ndarray, chord: float) -> np.ndarray:
+    """Indices along a path splitting it into pieces of about ``chord`` metres of arc
+    (always the first and last index)."""
     steps = np.linalg.norm(np.diff(positions, axis=0), axis=1)
     arc = np.concatenate([[0.0], np.cumsum(steps)])
-    marks = [0]
-    for i in range(1, len(positions)):
-        if arc[i] - arc[marks[-1]] > CHORD and i - 1 > marks[-1]:
-            marks.append(i - 1)
-    if marks[-1] != len(positions) - 1:
-        marks.append(len(positions) - 1)
-    return marks
+    cuts = np.searchsorted(arc, np.arange(chord, arc[-1], chord), side="right") - 1
+    return np.unique(np.concatenate([[0], cuts, [len(positions) - 1]]))
+
+
+def _chord_deviation(positions: np.ndarray, marks: np.ndarray) -> np.ndarray:
+    """Largest distance (m) of the samples between consecutive marks from their chord,
+    plus the sagitta bound of the arc between two samples."""
+    out = np.zeros(len(marks) - 1)
+    for i, (a, b) in enumerate(itertools.pairwise(marks)):
+        if b - a < 2:
+            continue
+        chord = positions[b] - positions[a]
+        length = np.linalg.norm(chord)
+        rel = positions[a + 1:b] - positions[a]
+        if length < 1e-9:
+            out[i] = float(np.linalg.norm(rel, axis=1).max())
+            continue
+        along = np.clip(rel @ chord / length**2, 0.0, 1.0)
+        out[i] = float(np.linalg.norm(rel - np.outer(along, chord), axis=1).max())
+    step = float(np.linalg.norm(np.diff(positions, axis=0), axis=1).max())
+    return out + step**2 / (8.0 * MIN_TURN_RADIUS)

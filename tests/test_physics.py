@@ -98,7 +98,7 @@ def _assert_limits(resp: mv.StepResponse, sim: ClosedLoopSimulator) -> None:
     p = sim.params
     assert resp.max_yaw_rate <= TOL * p.yaw_rate_max
     assert resp.max_pitch_rate <= TOL * p.pitch_rate_max
-    assert resp.max_pitch <= p.pitch_cmd_max + math.radians(0.1)
+    assert resp.max_pitch <= p.pitch_cmd_max
     assert resp.max_fin <= p.fin_max + 1e-12
     assert resp.overshoot < 0.10
     assert math.isfinite(resp.settling_time)
@@ -115,7 +115,8 @@ def test_depth_step_of_20_m(sim: ClosedLoopSimulator, step: float) -> None:
     resp = mv.depth_step(sim, step)
     _assert_limits(resp, sim)
     assert resp.settling_time < 120.0
-    assert resp.max_pitch == pytest.approx(sim.params.pitch_cmd_max, abs=math.radians(0.1))
+    limit = sim.params.pitch_cmd_max - sim.gains.pitch_margin
+    assert resp.max_pitch == pytest.approx(limit, abs=math.radians(0.1))
 
 
 def test_rk4_step_is_converged() -> None:
