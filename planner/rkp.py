@@ -32,7 +32,7 @@ class RKPSettings:
     seed: int = 0
     time_budget: float = 30.0
     max_iterations: int = 50_000
-    step: float = 30.0              # the paper's Delta q
+    step: float = 40.0              # the paper's Delta q (m)
     goal_bias: float = 0.1          # probability of sampling the goal centre
     heading_weight: float = 10.0    # m of metric per rad of turn towards the sample
     neighbours: int = 8             # candidates ranked by the full metric

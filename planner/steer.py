@@ -50,7 +50,7 @@ class Steer:
         self.goal = np.asarray(goal, dtype=float)
         self.goal_radius = goal_radius
         self.speed = sim.params.cruise_speed
-        self.n_steps = math.ceil(1.25 * step / (self.speed * sim.dt))
+        self.n_steps = math.ceil(1.1 * step / (self.speed * sim.dt))
         self.backoff_steps = round(backoff / sim.dt)
         self.min_fraction = min_fraction
         low, high = checker.bounds_min[2] + depth_margin, checker.bounds_max[2] - depth_margin

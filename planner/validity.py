@@ -53,19 +53,22 @@ def collision_object(obstacle: Obstacle, t: float = 0.0) -> fcl.CollisionObject:
 
 def _chord_capsules(starts: np.ndarray, ends: np.ndarray,
                     radii: np.ndarray) -> list[fcl.CollisionObject]:
-    """FCL capsules (axis along local z) from ``starts[i]`` to ``ends[i]``, radius ``radii[i]``."""
+    """FCL capsules from ``starts[i]`` to ``ends[i]`` with radius ``radii[i]``.
+
+    An FCL capsule's axis is its local z; the quaternion ``(1 + z.u, z x u)``
+    (normalised) turns z onto the chord direction ``u``.
+    """
     axis = ends - starts
     length = np.maximum(np.linalg.norm(axis, axis=1), 1e-9)
-    z = axis / length[:, None]
-    helper = np.where(np.abs(z[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
-    x = np.cross(helper, z)
-    x /= np.linalg.norm(x, axis=1)[:, None]
-    y = np.cross(z, x)
-    rotations = np.stack([x, y, z], axis=2)
+    u = axis / length[:, None]
+    quaternion = np.column_stack([1.0 + u[:, 2], -u[:, 1], u[:, 0], np.zeros(len(u))])
+    flipped = quaternion[:, 0] < 1e-9
+    quaternion[flipped] = [0.0, 1.0, 0.0, 0.0]
+    quaternion /= np.linalg.norm(quaternion, axis=1)[:, None]
     centres = 0.5 * (starts + ends)
-    return [fcl.CollisionObject(fcl.Capsule(max(float(radii[i]), 1e-9), float(length[i])),
-                                fcl.Transform(rotations[i], centres[i]))
-            for i in range(len(starts))]
+    return [fcl.CollisionObject(fcl.Capsule(max(float(r), 1e-9), float(h)),
+                                fcl.Transform(q, c))
+            for r, h, q, c in zip(radii, length, quaternion, centres, strict=True)]
 
 
 class ValidityChecker:
@@ -150,8 +153,9 @@ class ValidityChecker:
                                                  fcl.Transform(0.5 * (low + high)))):
             return limit
         coarse = _checkpoints(checked, COARSE_CHORD)
-        for a, b in itertools.pairwise(coarse):
-            if not self._chain_touches(checked, np.array([a, b])):
+        for (a, b), capsule in zip(itertools.pairwise(coarse), self._capsules(checked, coarse),
+                                   strict=True):
+            if not self._touches(capsule):
                 continue
             fine = a + _checkpoints(checked[a:b + 1], CHORD)
             hit = self._first_touch(checked, fine)
@@ -163,9 +167,6 @@ class ValidityChecker:
         deviation = _chord_deviation(positions, marks)
         return _chord_capsules(positions[marks[:-1]], positions[marks[1:]],
                                self._radius + deviation)
-
-    def _chain_touches(self, positions: np.ndarray, marks: np.ndarray) -> bool:
-        return any(self._touches(c) for c in self._capsules(positions, marks))
 
     def _first_touch(self, positions: np.ndarray, marks: np.ndarray) -> int | None:
         for start, capsule in zip(marks[:-1], self._capsules(positions, marks), strict=True):
@@ -186,17 +187,14 @@ def _checkpoints(positions: np.ndarray, chord: float) -> np.ndarray:
 def _chord_deviation(positions: np.ndarray, marks: np.ndarray) -> np.ndarray:
     """Largest distance (m) of the samples between consecutive marks from their chord,
     plus the sagitta bound of the arc between two samples."""
+    index = np.arange(marks[0], marks[-1] + 1)
+    segment = np.clip(np.searchsorted(marks, index, side="right") - 1, 0, len(marks) - 2)
+    a, b = positions[marks[segment]], positions[marks[segment + 1]]
+    chord = b - a
+    length2 = np.maximum((chord * chord).sum(axis=1), 1e-18)
+    along = np.clip(((positions[index] - a) * chord).sum(axis=1) / length2, 0.0, 1.0)
+    distance = np.linalg.norm(positions[index] - a - along[:, None] * chord, axis=1)
     out = np.zeros(len(marks) - 1)
-    for i, (a, b) in enumerate(itertools.pairwise(marks)):
-        if b - a < 2:
-            continue
-        chord = positions[b] - positions[a]
-        length = np.linalg.norm(chord)
-        rel = positions[a + 1:b] - positions[a]
-        if length < 1e-9:
-            out[i] = float(np.linalg.norm(rel, axis=1).max())
-            continue
-        along = np.clip(rel @ chord / length**2, 0.0, 1.0)
-        out[i] = float(np.linalg.norm(rel - np.outer(along, chord), axis=1).max())
-    step = float(np.linalg.norm(np.diff(positions, axis=0), axis=1).max())
+    np.maximum.at(out, segment, distance)
+    step = float(np.linalg.norm(np.diff(positions[index], axis=0), axis=1).max())
     return out + step**2 / (8.0 * MIN_TURN_RADIUS)
