@@ -28,12 +28,17 @@ from dynamics.compiled import (
     compile_function,
     compile_native,
 )
+from dynamics.guidance import line_of_sight
 from dynamics.integrator import rk4
 from dynamics.model import auv_ode
 from dynamics.parameters import VehicleParameters
 from dynamics.state import NU, NX, U
 
 NS = NX + NU + N_INTEGRATORS
+#: what a rollout's 3-vector reference means: autopilot references
+#: ``[psi_cmd (rad), z_cmd (m), u_cmd (m/s)]``, or a point ``[x, y, z]`` (m)
+#: flown to by line-of-sight guidance (:mod:`dynamics.guidance`)
+GUIDANCE_MODES = ("autopilot", "los")
 ACTUATORS = slice(NX, NX + NU)
 
 
@@ -65,14 +70,18 @@ class ClosedLoopSimulator:
 
     def __init__(self, params: VehicleParameters | None = None,
                  gains: AutopilotGains | None = None, dt: float = 0.1,
-                 substeps: int = 1, compiled: bool = True) -> None:
+                 substeps: int = 1, compiled: bool = True,
+                 guidance: str = "autopilot") -> None:
         if dt <= 0.0:
             raise ValueError("dt must be positive")
+        if guidance not in GUIDANCE_MODES:
+            raise ValueError(f"guidance must be one of {GUIDANCE_MODES}")
         self.params = params or VehicleParameters.default()
         self.gains = gains or AutopilotGains()
         self.dt = dt
         self.substeps = substeps
-        symbolic = _closed_loop_step(self.params, self.gains, dt, substeps)
+        self.guidance = guidance
+        symbolic = _closed_loop_step(self.params, self.gains, dt, substeps, guidance)
         self.step, self.backend = compile_function(symbolic) if compiled else (symbolic,
                                                                                 VM_BACKEND)
         self.vehicle_step = _vehicle_step(self.params, dt, substeps)
@@ -119,7 +128,7 @@ class ClosedLoopSimulator:
         if self.backend != C_BACKEND:
             return None
         if n_steps not in self._native:
-            rollout = self._symbolic.mapaccum(f"rollout_{n_steps}", n_steps)
+            rollout = self._symbolic.mapaccum(f"rollout_{self.guidance}_{n_steps}", n_steps)
             self._native[n_steps] = compile_native(rollout)
         return self._native[n_steps]
 
@@ -165,14 +174,15 @@ def _reference_matrix(reference: np.ndarray, n_steps: int) -> np.ndarray:
 
 @lru_cache(maxsize=16)
 def _closed_loop_step(p: VehicleParameters, gains: AutopilotGains, dt: float,
-                      substeps: int) -> ca.Function:
+                      substeps: int, guidance: str) -> ca.Function:
     s = ca.SX.sym("s", NS)
     reference = ca.SX.sym("reference", 3)
     x, actual, integrators = s[:NX], s[NX:NX + NU], s[NX + NU:]
-    command, integrators_next = autopilot(x, integrators, reference, dt, p, gains)
+    commanded = line_of_sight(x, reference, p) if guidance == "los" else reference
+    command, integrators_next = autopilot(x, integrators, commanded, dt, p, gains)
     applied = actuator_step(actual, command, dt, p)
     x_next = rk4(auv_ode(p), x, applied, dt, substeps)
-    return ca.Function("closed_loop_step", [s, reference],
+    return ca.Function(f"closed_loop_step_{guidance}", [s, reference],
                        [ca.vertcat(x_next, applied, integrators_next), applied],
                        ["s", "reference"], ["s_next", "applied"])
 
