@@ -2,8 +2,8 @@
 
 - ``rksp demo [--plot PATH]``: the dynamics demo on the built-in vehicle.
 - ``rksp plan SCENARIO.json [--seed N] [--time-budget S] [--no-refine]
-  [-o plan.json] [--plot plan.png]``: plan with RKP; exit 0 on EXACT,
-  1 when the goal was not reached, 2 on invalid input.
+  [-o plan.json] [--plot plan.png]``: plan with RKP and refine with NPO;
+  exit 0 on EXACT, 1 when the goal was not reached, 2 on invalid input.
 
 Each sub-command is a thin wrapper over a library call.
 """
@@ -18,8 +18,9 @@ from pathlib import Path
 from typing import Any
 
 from dynamics.demo import run_demo
+from planner.pipeline import plan
 from planner.problem import PlanningProblem, build_problem
-from planner.rkp import RKPlanner, RKPSettings
+from planner.rkp import RKPSettings
 
 EXIT_OK, EXIT_NOT_REACHED, EXIT_INVALID = 0, 1, 2
 
@@ -61,13 +62,8 @@ def _plan(args: argparse.Namespace) -> int:
         return _fail(f"{problem.status.value}: {problem.message}")
     settings = RKPSettings(seed=args.seed, time_budget=args.time_budget,
                            max_iterations=args.max_iterations)
-    result = RKPlanner(problem, settings).solve()
+    result = plan(problem, settings, refine_path=not args.no_refine)
     payload = result.to_json()
-    payload["stats"]["refinement"] = {
-        "accepted": False,
-        "reason": "skipped (--no-refine)" if args.no_refine
-        else "not available in this version: the NPO refinement is not implemented yet",
-    }
     _write(payload, args.output)
     if args.plot is not None:
         from service.plots import plot_plan
@@ -78,6 +74,15 @@ def _plan(args: argparse.Namespace) -> int:
           f" {stats['iterations']} iterations, {stats['planning_time_s']:.2f} s"
           + (f", path {stats['path_length_m']:.0f} m / {stats['duration_s']:.0f} s"
              if "path_length_m" in stats else ""))
+    refinement = stats.get("refinement")
+    if refinement is not None:
+        if refinement.get("accepted"):
+            print(f"refined: {stats['rkp']['duration_s']:.0f} s (RKP) -> "
+                  f"{stats['pruned']['duration_s']:.0f} s (pruned) -> "
+                  f"{stats['refined']['duration_s']:.0f} s (refined), IPOPT"
+                  f" {refinement['ipopt_status']}")
+        else:
+            print(f"not refined: {refinement['reason']}")
     return EXIT_OK if result.status.is_success else EXIT_NOT_REACHED
 
 
@@ -89,18 +94,18 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--plot", type=Path, default=Path("rksp-demo.png"),
                       help="PNG to write (default: rksp-demo.png)")
     demo.set_defaults(handler=_demo)
-    plan = sub.add_parser("plan", help="plan a trajectory for a scenario file")
-    plan.add_argument("scenario", type=Path, help="scenario JSON (docs/scenario-format.md)")
-    plan.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    plan.add_argument("--time-budget", type=float, default=30.0,
+    plan_cmd = sub.add_parser("plan", help="plan a trajectory for a scenario file")
+    plan_cmd.add_argument("scenario", type=Path, help="scenario JSON (docs/scenario-format.md)")
+    plan_cmd.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    plan_cmd.add_argument("--time-budget", type=float, default=30.0,
                       help="planning wall-time budget in s (default 30)")
-    plan.add_argument("--max-iterations", type=int, default=50_000,
+    plan_cmd.add_argument("--max-iterations", type=int, default=50_000,
                       help="iteration cap (default 50000)")
-    plan.add_argument("--no-refine", action="store_true",
-                      help="skip the NPO refinement (currently always skipped)")
-    plan.add_argument("-o", "--output", type=Path, help="write the plan JSON here")
-    plan.add_argument("--plot", type=Path, help="write a PNG plot here")
-    plan.set_defaults(handler=_plan)
+    plan_cmd.add_argument("--no-refine", action="store_true",
+                      help="skip NPO (pruning and multiple-shooting refinement)")
+    plan_cmd.add_argument("-o", "--output", type=Path, help="write the plan JSON here")
+    plan_cmd.add_argument("--plot", type=Path, help="write a PNG plot here")
+    plan_cmd.set_defaults(handler=_plan)
     return parser
 
 
