@@ -1,6 +1,8 @@
 """The ``rksp`` command line.
 
-- ``rksp demo [--plot PATH]``: the dynamics demo on the built-in vehicle.
+- ``rksp demo [--plot PATH] [--scenario PATH]``: the dynamics demo on the
+  built-in vehicle, then a plan (RKP + NPO) of the built-in ``open-water``
+  scenario, written to ``rksp-demo-plan.json`` and ``rksp-demo-plan.png``.
 - ``rksp plan SCENARIO.json [--seed N] [--time-budget S] [--no-refine]
   [-o plan.json] [--plot plan.png]``: plan with RKP and refine with NPO;
   exit 0 on EXACT, 1 when the goal was not reached, 2 on invalid input.
@@ -25,13 +27,26 @@ from planner.rkp import RKPSettings
 EXIT_OK, EXIT_NOT_REACHED, EXIT_INVALID = 0, 1, 2
 
 
+BUILT_IN_SCENARIO = (Path(__file__).resolve().parent.parent / "examples" / "scenarios"
+                     / "open-water.json")
+
+
 def _demo(args: argparse.Namespace) -> int:
     figures = run_demo(args.plot)
     for line in figures.lines():
         print(line)
     if args.plot is not None:
         print(f"plot written to {args.plot}")
-    return EXIT_OK
+    if args.scenario is None:
+        return EXIT_OK
+    print(f"planning {args.scenario} (seed 0, RKP + NPO):")
+    plan_args = argparse.Namespace(scenario=args.scenario, seed=0, time_budget=30.0,
+                                   max_iterations=50_000, no_refine=False,
+                                   output=Path("rksp-demo-plan.json"),
+                                   plot=Path("rksp-demo-plan.png"))
+    status = _plan(plan_args)
+    print("plan written to rksp-demo-plan.json, plot to rksp-demo-plan.png")
+    return status
 
 
 def _read_json(path: Path) -> Any:
@@ -90,9 +105,11 @@ def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``rksp``."""
     parser = argparse.ArgumentParser(prog="rksp", description="AUV trajectory planner")
     sub = parser.add_subparsers(dest="command", required=True)
-    demo = sub.add_parser("demo", help="dynamics demo: turning circle and depth change")
+    demo = sub.add_parser("demo", help="dynamics demo, then a plan of a built-in scenario")
     demo.add_argument("--plot", type=Path, default=Path("rksp-demo.png"),
-                      help="PNG to write (default: rksp-demo.png)")
+                      help="PNG of the dynamics demo (default: rksp-demo.png)")
+    demo.add_argument("--scenario", type=Path, default=BUILT_IN_SCENARIO,
+                      help="scenario to plan after the dynamics demo (default: open-water)")
     demo.set_defaults(handler=_demo)
     plan_cmd = sub.add_parser("plan", help="plan a trajectory for a scenario file")
     plan_cmd.add_argument("scenario", type=Path, help="scenario JSON (docs/scenario-format.md)")
