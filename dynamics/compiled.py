@@ -33,8 +33,17 @@ C_BACKEND = "compiled-c"
 
 
 def cache_dir() -> Path:
-    """Where compiled shared objects are kept."""
-    return Path(os.environ.get("RKSP_CACHE_DIR", Path.home() / ".cache" / "rksp"))
+    """Where compiled shared objects are kept (a temporary folder if the home cache
+    cannot be created)."""
+    preferred = Path(os.environ.get("RKSP_CACHE_DIR", Path.home() / ".cache" / "rksp"))
+    try:
+        preferred.mkdir(parents=True, exist_ok=True)
+        return preferred
+    except OSError:
+        fallback = Path(tempfile.gettempdir()) / f"rksp-cache-{os.getuid()}"
+        LOG.warning("cannot create %s; caching compiled code in %s", preferred, fallback)
+        fallback.mkdir(parents=True, exist_ok=True)
+        return fallback
 
 
 def _compiler() -> str | None:

@@ -6,7 +6,8 @@
                 x_{k+1} = RK4(f, x_k, u_k, T/N)          (gap closing; f = dynamics.model)
                 |rudder|, |elevator| <= fin_max,  thrust_min <= thrust <= thrust_max
                 |u_fin,k+1 - u_fin,k| <= fin_rate_max * T/N  (and from the start's actuators)
-                |theta_k| <= pitch_cmd_max,  |theta_dot_k|, |psi_dot_k| <= 3 deg/s
+                |theta_k| <= pitch_cmd_max - 0.5 deg,  |theta_dot_k|, |psi_dot_k| <= 0.95 * 3 deg/s
+                (margins: the limits must also hold between the nodes)
                 bounds_min + m <= p_k <= bounds_max - m
                 n_ks . p_k >= b_ks                        (planner.corridor half-spaces)
                 |p_N - goal|^2 <= (goal_radius - m)^2
@@ -36,6 +37,7 @@ GOAL_MARGIN = 1.0  # m inside the goal ball
 BOUND_MARGIN = 0.5  # m inside the bounds
 JIT_OPTIONS: dict = {}
 RATE_MARGIN = 0.95  # node rate constraints at this fraction of the limit (rates peak between nodes)
+PITCH_MARGIN = 0.008726646259971648  # rad (0.5 deg): node pitch bound inside the limit, same reason
 
 
 @dataclass(frozen=True)
@@ -148,7 +150,7 @@ class MultipleShootingOCP:
         # inside the bounds, and within ``trust`` m (per axis) of the warm start
         lo_x[0:3] = np.maximum((bounds_min + BOUND_MARGIN)[:, None], corridor.T - trust)
         hi_x[0:3] = np.minimum((bounds_max - BOUND_MARGIN)[:, None], corridor.T + trust)
-        lo_x[4], hi_x[4] = -p.pitch_cmd_max, p.pitch_cmd_max
+        lo_x[4], hi_x[4] = -(p.pitch_cmd_max - PITCH_MARGIN), p.pitch_cmd_max - PITCH_MARGIN
         lo_u = np.tile([[-p.fin_max], [-p.fin_max], [p.thrust_min]], (1, n))
         hi_u = np.tile([[p.fin_max], [p.fin_max], [p.thrust_max]], (1, n))
         lbw = np.concatenate([lo_x.ravel(order="F"), lo_u.ravel(order="F"), [0.3 * T_guess]])
