@@ -24,7 +24,7 @@ from planner.follow import WaypointFollower
 from planner.ocp import OCPShape, ocp_for
 from planner.problem import PlanningProblem
 from planner.prune import PrunedPath, Pruner
-from planner.result import Trajectory
+from planner.result import Trajectory, Waypoints
 from planner.tracking import TrackedFlight, track
 
 TRACKING_TOLERANCE = 2.0     # m, flown vs optimised position
@@ -53,22 +53,29 @@ def _figures(states: np.ndarray, duration: float, waypoints: int | None) -> dict
     return out
 
 
-def prune(problem: PlanningProblem, waypoints: np.ndarray, headings: np.ndarray
-          ) -> tuple[PrunedPath | None, dict[str, Any]]:
-    """Stages 1 and 2; None when the waypoint path cannot be flown as it is."""
+def prune(problem: PlanningProblem, rkp: Trajectory, waypoints: Waypoints
+          ) -> tuple[PrunedPath, dict[str, Any]]:
+    """Stages 1 and 2 from the RKP path (flown anew by the follower when it can be,
+    else taken as it is)."""
     sim = ClosedLoopSimulator(problem.vehicle, guidance="los")
     follower = WaypointFollower(sim, problem.checker, problem.goal, problem.goal_radius)
     pruner = Pruner(follower, sim.initial_state(problem.start_state))
     started = time.perf_counter()
-    path = pruner.baseline(waypoints, headings)
-    if path is None:
-        return None, {"time_s": round(time.perf_counter() - started, 3),
-                      "note": "the RKP waypoints cannot be followed validly; not pruned"}
+    path = pruner.baseline(waypoints.positions, waypoints.headings)
+    start_from = "waypoints flown by the follower"
+    if path is None or path.steps > len(rkp.t) - 1:
+        if waypoints.closed_loop is None:
+            raise ValueError("pruning the RKP path needs its vertex states")
+        indices = np.round(waypoints.times / sim.dt).astype(int)
+        path = Pruner.from_tree_path(waypoints.positions, waypoints.headings,
+                                     waypoints.closed_loop, indices, rkp.states,
+                                     rkp.controls[:-1])
+        start_from = "the RKP trajectory"
     stage1 = pruner.stage1(path)
     stage2 = pruner.stage2(stage1)
     dt = sim.dt
     stats = {
-        "time_s": round(time.perf_counter() - started, 3),
+        "time_s": round(time.perf_counter() - started, 3), "started_from": start_from,
         "before": _figures(path.flight.states, path.steps * dt, len(path.waypoints)),
         "stage1": _figures(stage1.flight.states, stage1.steps * dt, len(stage1.waypoints)),
         "stage2": _figures(stage2.flight.states, stage2.steps * dt, len(stage2.waypoints)),

@@ -39,17 +39,14 @@ def plan(problem: PlanningProblem, settings: RKPSettings, refine_path: bool = Tr
         stats.update(timings=timings, refinement={"accepted": False,
                                                   "reason": "skipped (--no-refine)"})
         return replace(rkp, stats=stats)
-    pruned_path, prune_stats = prune(problem, rkp.waypoints.positions, rkp.waypoints.headings)
+    pruned_path, prune_stats = prune(problem, rkp.trajectory, rkp.waypoints)
     timings["prune_s"] = prune_stats.pop("time_s")
     stats["pruning"] = prune_stats
     dt = ClosedLoopSimulator(problem.vehicle).dt
-    if pruned_path is None:
-        warm, waypoints = rkp.trajectory, rkp.waypoints
-    else:
-        flight = pruned_path.flight
-        warm = _as_trajectory(flight.states, flight.controls, dt)
-        times = np.concatenate([[0.0], dt * np.asarray(flight.capture_index[:-1])])
-        waypoints = Waypoints(pruned_path.waypoints, pruned_path.headings, times)
+    flight = pruned_path.flight
+    warm = _as_trajectory(flight.states, flight.controls, dt)
+    times = np.concatenate([[0.0], dt * np.asarray(flight.capture_index[:-1])])
+    waypoints = Waypoints(pruned_path.waypoints, pruned_path.headings, times)
     stats["pruned"] = _figures(warm.states, warm.duration, len(waypoints.positions))
     u_start = ClosedLoopSimulator(problem.vehicle).initial_state(problem.start_state)[NX:NX + 3]
     remaining = settings.time_budget - (time.perf_counter() - started)

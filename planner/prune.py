@@ -61,6 +61,16 @@ class Pruner:
         flight = self.follower.fly(self.s0, waypoints[1:])
         return None if flight is None else PrunedPath(waypoints, headings, flight)
 
+    @staticmethod
+    def from_tree_path(waypoints: np.ndarray, headings: np.ndarray, closed_loop: np.ndarray,
+                       indices: np.ndarray, states: np.ndarray,
+                       controls: np.ndarray) -> PrunedPath:
+        """The RKP path itself as the starting point (when the follower cannot fly the
+        unpruned waypoints): vertex states and sample indices are the captures."""
+        captures = (*closed_loop[1:], closed_loop[-1])
+        capture_index = (*(int(i) for i in indices[1:]), int(indices[-1]))
+        return PrunedPath(waypoints, headings, Flight(states, controls, captures, capture_index))
+
     def _shortcut(self, path: PrunedPath, i: int, j: int) -> PrunedPath | None:
         """``path`` with waypoints i+1 .. j-1 removed, re-flown from waypoint i."""
         start = self.s0 if i == 0 else path.flight.captures[i - 1]

@@ -56,11 +56,13 @@ def concatenate(pieces: list[tuple[np.ndarray, np.ndarray]], dt: float) -> Traje
 
 @dataclass(frozen=True)
 class Waypoints:
-    """Tree vertices along the path: positions (K, 3) m, headings (K,) rad, times (K,) s."""
+    """Tree vertices along the path: positions (K, 3) m, headings (K,) rad, times (K,) s;
+    ``closed_loop`` (K, 19) the simulator states there, when known (not serialised)."""
 
     positions: np.ndarray
     headings: np.ndarray
     times: np.ndarray
+    closed_loop: np.ndarray | None = None
 
     def to_list(self) -> list[dict[str, Any]]:
         """Waypoints as JSON objects."""

@@ -118,7 +118,8 @@ class RKPlanner:
         trajectory = concatenate(pieces, self.sim.dt)
         waypoints = Waypoints(np.array([tree.position(i) for i in branch]),
                               np.array([tree.heading(i) for i in branch]),
-                              np.array([tree.time[i] for i in branch]))
+                              np.array([tree.time[i] for i in branch]),
+                              np.array([tree.closed_loop[i] for i in branch]))
         stats.update(path_length_m=round(trajectory.length, 3),
                      duration_s=round(trajectory.duration, 3), waypoints=len(branch))
         if reached:
