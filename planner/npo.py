@@ -34,7 +34,7 @@ SLOTS = 4                    # half-spaces per shooting interval (a node has 2 x
 TRUST = 25.0                 # m per axis a node may move from the warm start
 REACH = 60.0                 # m, obstacles nearer than this get a half-space (> TRUST * sqrt 3)
 CLEARANCE_MARGIN = 0.5       # m added to the clearance in the NLP
-SUBSTEPS = 4                 # RK4 steps per shooting interval (1.25 s: RK4 keeps the 1.3 rad/s roll mode well inside its stability region)
+SUBSTEPS = 4                 # RK4 steps per interval (1.25 s: roll mode well inside RK4 stability)
 
 
 @dataclass(frozen=True)
