@@ -3,10 +3,10 @@
 Run: ``.venv/bin/python -m bench.dynamics`` (options: ``--seconds``).
 
 Prints, in one run on this machine:
-- closed-loop RK4 steps/s (autopilot + actuators + 6-DOF model) for one
-  rollout (one thread) and for a batch of rollouts (``map`` over 2 threads);
-- open-loop RK4 steps/s of the same model in CasADi and in plain numpy
-  (:mod:`dynamics.reference_numpy`), and their ratio.
+- closed-loop RK4 steps/s (autopilot + actuators + 6-DOF model, compiled C)
+  for one rollout and for a batch of rollouts, one thread;
+- open-loop RK4 steps/s of the same model on the CasADi VM and in plain numpy
+  (:mod:`dynamics.reference_numpy`), and their ratios.
 The numpy baseline flies the vehicle only (no autopilot), which favours it.
 Goal (issue 2): >= 100,000 closed-loop steps/s on one core.
 """
@@ -74,9 +74,9 @@ def main() -> None:
     open_numpy = _rate(numpy_open, args.seconds)
     print(f"machine: {os.cpu_count()} cores; dt = {sim.dt} s, RK4, {sim.substeps} substep(s)")
     print(f"closed-loop, one rollout of 2000 steps (1 thread): {closed_single:12,.0f} steps/s")
-    print(f"closed-loop, batch {batch} x {horizon} steps (2 threads):   "
+    print(f"closed-loop, batch {batch} x {horizon} steps ({sim.backend}):   "
           f"{closed_batch:12,.0f} steps/s")
-    print(f"open-loop CasADi RK4:                               {open_casadi:12,.0f} steps/s")
+    print(f"open-loop CasADi VM RK4:                            {open_casadi:12,.0f} steps/s")
     print(f"open-loop plain numpy RK4 (same model):             {open_numpy:12,.0f} steps/s")
     ratio = closed_single / open_numpy
     print(f"ratio closed-loop CasADi / open-loop numpy:         {ratio:12.1f}x")

@@ -134,7 +134,8 @@ class ClosedLoopSimulator:
 
     def rollout_batch(self, s0: np.ndarray, reference: np.ndarray,
                       n_steps: int) -> tuple[np.ndarray, np.ndarray]:
-        """Fly a batch of rollouts in parallel threads.
+        """Fly a batch of rollouts (native C calls when compiled, else CasADi ``map``
+        over 2 threads).
 
         Parameters
         ----------
@@ -147,6 +148,11 @@ class ClosedLoopSimulator:
         controls : (B, n_steps, 3) applied controls.
         """
         batch = s0.shape[0]
+        if self._native_rollout(n_steps) is not None:
+            # compiled C: sequential native calls beat CasADi's threaded map with its
+            # DM conversions (bench/dynamics.py)
+            rolls = [self.rollout(s0[i], reference[i], n_steps) for i in range(batch)]
+            return (np.stack([r.states for r in rolls]), np.stack([r.controls for r in rolls]))
         refs = np.repeat(reference, n_steps, axis=0).T  # 3 x (B * n_steps)
         s_next, applied = self._rollout_function(n_steps, batch)(s0.T, refs)
         s_next = s_next.full().T.reshape(batch, n_steps, NS)

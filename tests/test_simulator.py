@@ -92,3 +92,12 @@ def test_compiled_step_agrees_with_the_casadi_vm(sim: ClosedLoopSimulator) -> No
     b = vm.rollout(s0, ref_, 500).closed_loop
     assert vm.backend == "casadi-vm"
     assert np.allclose(a, b, rtol=1e-10, atol=1e-10)
+
+
+def test_threaded_vm_batch_equals_single_rollouts() -> None:
+    vm = ClosedLoopSimulator(compiled=False)
+    starts = np.stack([vm.initial_state(mv.cruise_state(15.0, 1.54, 0.2 * i)) for i in range(3)])
+    refs = np.array([[0.4 * i, 25.0, 1.54] for i in range(3)])
+    states, _ = vm.rollout_batch(starts, refs, 80)
+    for i in range(3):
+        assert np.allclose(states[i], vm.rollout(starts[i], refs[i], 80).states, atol=1e-12)
