@@ -54,7 +54,7 @@ def assert_flyable(payload: dict, raw: dict) -> None:
         assert np.abs(fine[:3] - states[k + 1, :3]).max() < 1e-3
 
 
-@pytest.mark.parametrize("name", ["open-water", "narrow-passage", "unknown-static"])
+@pytest.mark.parametrize("name", ["open-water", "narrow-passage", "maze-like", "unknown-static"])
 def test_refined_plans_are_accepted_and_flyable(name: str) -> None:
     raw, problem = load(name)
     result = plan(problem, RKPSettings(seed=0, time_budget=120.0))
