@@ -45,7 +45,7 @@ class Refinement:
     stats: dict[str, Any]
 
 
-def _figures(states: np.ndarray, duration: float, waypoints: int | None) -> dict[str, Any]:
+def path_figures(states: np.ndarray, duration: float, waypoints: int | None) -> dict[str, Any]:
     length = float(np.linalg.norm(np.diff(states[:, :3], axis=0), axis=1).sum())
     out: dict[str, Any] = {"duration_s": round(duration, 3), "length_m": round(length, 3)}
     if waypoints is not None:
@@ -76,9 +76,9 @@ def prune(problem: PlanningProblem, rkp: Trajectory, waypoints: Waypoints
     dt = sim.dt
     stats = {
         "time_s": round(time.perf_counter() - started, 3), "started_from": start_from,
-        "before": _figures(path.flight.states, path.steps * dt, len(path.waypoints)),
-        "stage1": _figures(stage1.flight.states, stage1.steps * dt, len(stage1.waypoints)),
-        "stage2": _figures(stage2.flight.states, stage2.steps * dt, len(stage2.waypoints)),
+        "before": path_figures(path.flight.states, path.steps * dt, len(path.waypoints)),
+        "stage1": path_figures(stage1.flight.states, stage1.steps * dt, len(stage1.waypoints)),
+        "stage2": path_figures(stage2.flight.states, stage2.steps * dt, len(stage2.waypoints)),
     }
     return stage2, stats
 

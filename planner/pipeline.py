@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from dynamics.simulator import NX, ClosedLoopSimulator
-from planner.npo import _figures, prune, refine
+from planner.npo import path_figures, prune, refine
 from planner.problem import PlanningProblem
 from planner.result import PlanResult, Trajectory, Waypoints
 from planner.rkp import RKPlanner, RKPSettings
@@ -28,11 +28,12 @@ def plan(problem: PlanningProblem, settings: RKPSettings, refine_path: bool = Tr
          sim: ClosedLoopSimulator | None = None) -> PlanResult:
     """Plan with RKP and, unless ``refine_path`` is False, refine with NPO."""
     started = time.perf_counter()
+    sim = sim or ClosedLoopSimulator(problem.vehicle)
     rkp = RKPlanner(problem, settings, sim).solve()
     if not rkp.status.is_success or rkp.trajectory is None or rkp.waypoints is None:
         return rkp
     stats: dict[str, Any] = dict(rkp.stats)
-    stats["rkp"] = _figures(rkp.trajectory.states, rkp.trajectory.duration,
+    stats["rkp"] = path_figures(rkp.trajectory.states, rkp.trajectory.duration,
                             len(rkp.waypoints.positions))
     timings: dict[str, float] = {"rkp_s": rkp.stats["planning_time_s"]}
     if not refine_path:
@@ -42,13 +43,13 @@ def plan(problem: PlanningProblem, settings: RKPSettings, refine_path: bool = Tr
     pruned_path, prune_stats = prune(problem, rkp.trajectory, rkp.waypoints)
     timings["prune_s"] = prune_stats.pop("time_s")
     stats["pruning"] = prune_stats
-    dt = ClosedLoopSimulator(problem.vehicle).dt
+    dt = sim.dt
     flight = pruned_path.flight
     warm = _as_trajectory(flight.states, flight.controls, dt)
     times = np.concatenate([[0.0], dt * np.asarray(flight.capture_index[:-1])])
     waypoints = Waypoints(pruned_path.waypoints, pruned_path.headings, times)
-    stats["pruned"] = _figures(warm.states, warm.duration, len(waypoints.positions))
-    u_start = ClosedLoopSimulator(problem.vehicle).initial_state(problem.start_state)[NX:NX + 3]
+    stats["pruned"] = path_figures(warm.states, warm.duration, len(waypoints.positions))
+    u_start = sim.initial_state(problem.start_state)[NX:NX + 3]
     remaining = settings.time_budget - (time.perf_counter() - started)
     refined, refinement = refine(problem, warm, u_start, remaining)
     timings["build_s"] = refinement.pop("build_time_s")
@@ -58,7 +59,7 @@ def plan(problem: PlanningProblem, settings: RKPSettings, refine_path: bool = Tr
     trajectory = warm
     if refined is not None:
         trajectory = refined
-        stats["refined"] = _figures(refined.states, refined.duration, None)
+        stats["refined"] = path_figures(refined.states, refined.duration, None)
     timings["total_s"] = round(time.perf_counter() - started, 3)
     stats["timings"] = timings
     stats["path_length_m"] = round(trajectory.length, 3)
