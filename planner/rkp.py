@@ -46,8 +46,12 @@ class RKPlanner:
     """Grow a kinodynamic tree from the start until an edge enters the goal ball."""
 
     def __init__(self, problem: PlanningProblem, settings: RKPSettings | None = None,
-                 sim: ClosedLoopSimulator | None = None) -> None:
+                 sim: ClosedLoopSimulator | None = None, root: np.ndarray | None = None
+                 ) -> None:
+        """``root``: the closed-loop state (19) to grow from, when the vehicle is already
+        under way (local re-planning); default: the problem's start, actuators trimmed."""
         self.problem = problem
+        self.root = root
         self.settings = settings or RKPSettings()
         self.sim = sim or ClosedLoopSimulator(problem.vehicle)
         self.steer = Steer(self.sim, problem.checker, self.settings.step, problem.goal,
@@ -74,7 +78,9 @@ class RKPlanner:
         s = self.settings
         rng = np.random.Generator(np.random.MT19937(s.seed))
         termination = Termination(s.time_budget, s.max_iterations)
-        tree = Tree(self.sim.initial_state(self.problem.start_state), cell=s.step)
+        root = self.root if self.root is not None else self.sim.initial_state(
+            self.problem.start_state)
+        tree = Tree(np.asarray(root, dtype=float), cell=s.step)
         goal = self.problem.goal
         best, best_distance = 0, float(np.linalg.norm(tree.position(0) - goal))
         iteration, reached, stop = 0, False, None

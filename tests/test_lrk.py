@@ -1,0 +1,107 @@
+"""LRK (first part): conflict detection in space-time, STILL_VALID, method 1, fallback."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from planner.lrk import ObstacleUpdate, Replanner, ReplanStatus
+from planner.moving import MovingObstacle, first_conflict
+from planner.pipeline import plan
+from planner.problem import PlanningProblem, build_problem
+from planner.result import Trajectory
+from planner.rkp import RKPSettings
+from planner.scenario import parse_obstacle
+from tests.trajectory_check import signed_distance
+
+SCENARIO = Path(__file__).resolve().parent.parent / "examples" / "scenarios" / "unknown-static.json"
+
+
+@pytest.fixture(scope="module")
+def setting() -> tuple[dict, PlanningProblem, Trajectory]:
+    raw = json.loads(SCENARIO.read_text())
+    problem = build_problem(raw)
+    assert isinstance(problem, PlanningProblem)
+    result = plan(problem, RKPSettings(seed=0), refine_path=False)
+    assert result.trajectory is not None
+    return raw, problem, result.trajectory
+
+
+def _sphere_on_path(traj: Trajectory, t: float, radius: float, ident: str) -> dict:
+    k = int(np.searchsorted(traj.t, t))
+    return {"id": ident, "type": "sphere", "center": traj.states[k, :3].tolist(),
+            "radius": radius}
+
+
+def _crossing(traj: Trajectory, t_cross: float, shift: float = 0.0) -> MovingObstacle:
+    """A sphere moving east at 0.8 m/s that is on the path at ``t_cross + shift``."""
+    k = int(np.searchsorted(traj.t, t_cross))
+    velocity = np.array([0.0, 0.8, 0.0])
+    centre = traj.states[k, :3] - velocity * (t_cross + shift)
+    raw = {"id": "m1", "type": "sphere", "center": centre.tolist(), "radius": 8.0,
+           "velocity": velocity.tolist()}
+    return MovingObstacle(parse_obstacle(raw, "m1", moving=True), 0.0)
+
+
+def test_update_off_the_path_is_still_valid(setting: tuple) -> None:
+    _, problem, traj = setting
+    far = {"id": "far", "type": "sphere", "center": [990.0, 10.0, 50.0], "radius": 5.0}
+    update = ObstacleUpdate(static=(parse_obstacle(far, "far"),))
+    result = Replanner(problem).replan(traj, 3, 100.0, update)
+    assert result.status is ReplanStatus.STILL_VALID
+    assert result.trajectory is traj and result.version == 3
+    assert result.stats["latency_ms"] < 1000.0
+
+
+def test_moving_conflict_is_detected_in_space_time(setting: tuple) -> None:
+    _, _, traj = setting
+    on_time = first_conflict(traj.t, traj.states[:, :3], [_crossing(traj, 300.0)], 2.0)
+    assert on_time is not None
+    assert traj.t[on_time.first] < 300.0 < traj.t[on_time.last]
+    # the same obstacle crossing the path two minutes earlier never meets the vehicle
+    early = first_conflict(traj.t, traj.states[:, :3], [_crossing(traj, 300.0, -120.0)], 2.0)
+    assert early is None
+
+
+def test_static_obstacle_on_the_path_is_avoided_by_method_1(setting: tuple) -> None:
+    raw, problem, traj = setting
+    blocker = _sphere_on_path(traj, 250.0, 15.0, "new1")
+    update = ObstacleUpdate(static=(parse_obstacle(blocker, "new1"),))
+    result = Replanner(problem, budget=20.0).replan(traj, 1, 100.0, update)
+    assert result.status is ReplanStatus.REPLANNED
+    assert result.method == "local_kinodynamic_planning"
+    assert result.version == 2
+    new = result.trajectory
+    ls = int(np.searchsorted(traj.t, result.stats["ls_t"]))
+    # unchanged up to LS, continuous in state through the splice
+    assert np.array_equal(new.states[:ls + 1], traj.states[:ls + 1])
+    steps = np.linalg.norm(np.diff(new.states[:, :3], axis=0), axis=1)
+    assert steps.max() < 0.5
+    clearance = raw["clearance"]
+    for ob in [*raw["obstacles"], blocker]:
+        assert signed_distance(new.states[:, :3], ob).min() >= clearance - 1e-6
+    assert np.linalg.norm(new.states[-1, :3] - raw["goal"]["position"]) <= raw["goal"]["radius"]
+
+
+def test_no_way_through_gives_fallback_with_time_to_conflict(setting: tuple) -> None:
+    _, problem, traj = setting
+    k = int(np.searchsorted(traj.t, 250.0))
+    wall = {"id": "wall", "type": "box", "center": traj.states[k, :3].tolist(),
+            "size": [3000.0, 3000.0, 300.0], "yaw": 0.0}
+    wall["size"] = [40.0, 3000.0, 300.0] if abs(np.cos(traj.states[k, 5])) > 0.7 \
+        else [3000.0, 40.0, 300.0]
+    update = ObstacleUpdate(static=(parse_obstacle(wall, "wall"),))
+    result = Replanner(problem, budget=1.0).replan(traj, 1, 100.0, update)
+    assert result.status is ReplanStatus.NO_SAFE_REPLAN
+    assert result.method == "fallback_turn_away"
+    assert result.tried and result.tried[0]["method"] == "local_kinodynamic_planning"
+    assert result.stats["time_to_conflict_s"] > 0.0
+    fallback = result.trajectory
+    now = int(np.searchsorted(fallback.t, 100.0))
+    tail = fallback.states[now:]
+    assert tail[-1, 6] < 0.7                                  # slowed down
+    assert abs(tail[-1, 2] - tail[0, 2]) < 2.0                # held depth
+    assert abs(np.sin(tail[-1, 5] - tail[0, 5])) > 0.9        # turned about 90 deg
