@@ -118,11 +118,15 @@ class Replanner:
         last = max(h[1] for h in hits if h[0] == first)
         return start + first, start + last
 
-    def _local_goal(self, plan: Trajectory, cp2: int) -> int:
+    def _local_goal(self, plan: Trajectory, cp2: int, checker: ValidityChecker) -> int:
+        """LG: the first sample ``LG_OFFSET`` m past CP2 (along the plan) that is valid
+        for ``checker`` (static obstacles and swept moving ones), else the plan's end."""
         arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(plan.states[:, :3],
                                                                       axis=0), axis=1))])
-        beyond = np.nonzero(arc >= arc[cp2] + LG_OFFSET)[0]
-        return int(beyond[0]) if len(beyond) else len(plan.t) - 1
+        for i in np.nonzero(arc >= arc[cp2] + LG_OFFSET)[0][::10]:
+            if checker.point_valid(plan.states[i, :3]):
+                return int(i)
+        return len(plan.t) - 1
 
     def _root(self, plan: Trajectory, index: int) -> np.ndarray:
         s = self.sim.initial_state(plan.states[index])
@@ -134,11 +138,11 @@ class Replanner:
                  deadline: float) -> Trajectory | str:
         """Local kinodynamic planning LS -> LG, then the rest re-flown; or why not.
 
-        Moving obstacles are swept, as static stand-ins, over ``window`` (the conflict
-        time +- ``SWEEP_MARGIN``); the spliced plan is then checked in space-time."""
+        The local tree checks its edges against moving obstacles in space-time; the
+        spliced plan is checked in space-time again."""
         sc = self.problem.scenario
         t_ls = float(plan.t[ls])
-        local_obstacles = static + swept_obstacles(update.moving, *window)
+        local_obstacles = list(static)
         around = plan.states[ls:lg + 1, :3]
         low = np.maximum(around.min(axis=0) - LOCAL_MARGIN, sc.bounds_min)
         high = np.minimum(around.max(axis=0) + LOCAL_MARGIN, sc.bounds_max)
@@ -149,7 +153,9 @@ class Replanner:
         local = PlanningProblem(scenario, self.problem.vehicle, plan.states[ls].copy(), checker)
         budget = max(deadline - time.perf_counter(), 0.05)
         result = RKPlanner(local, RKPSettings(time_budget=budget), self.sim,
-                           root=self._root(plan, ls)).solve()
+                           root=self._root(plan, ls),
+                           goal_heading=float(plan.states[lg, PSI]), t_root=t_ls,
+                           moving=update.moving).solve()
         if not result.status.is_success or result.trajectory is None:
             return f"local tree did not reach LG ({result.status.value})"
         section = result.trajectory
@@ -206,10 +212,11 @@ class Replanner:
                      time_to_conflict_s=round(float(plan.t[cp1]) - t_now, 2))
         tried = []
         ls = int(np.searchsorted(plan.t, t_now + REACTION_TIME))
-        lg = self._local_goal(plan, cp2)
+        window = (float(plan.t[cp1]) - SWEEP_MARGIN, float(plan.t[cp2]) + SWEEP_MARGIN)
+        lg = self._local_goal(plan, cp2,
+                              self._checker(static + swept_obstacles(update.moving, *window)))
         stats.update(ls_t=float(plan.t[min(ls, len(plan.t) - 1)]), lg_t=float(plan.t[lg]))
         if ls < cp1:
-            window = (float(plan.t[cp1]) - SWEEP_MARGIN, float(plan.t[cp2]) + SWEEP_MARGIN)
             outcome = self._method1(plan, ls, lg, window, static, update,
                                     started + self.budget)
             if isinstance(outcome, Trajectory):

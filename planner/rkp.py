@@ -12,11 +12,13 @@ the grid index.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from dynamics.simulator import ClosedLoopSimulator
+from planner.moving import MovingObstacle
 from planner.problem import PlanningProblem
 from planner.result import PlanResult, Waypoints, concatenate
 from planner.status import PlanStatus
@@ -38,6 +40,10 @@ class RKPSettings:
     neighbours: int = 8             # candidates ranked by the full metric
 
 
+#: m before a headed goal that half of the goal samples aim at
+APPROACH = 40.0
+
+
 def _wrap(angle: float) -> float:
     return math.atan2(math.sin(angle), math.cos(angle))
 
@@ -46,20 +52,31 @@ class RKPlanner:
     """Grow a kinodynamic tree from the start until an edge enters the goal ball."""
 
     def __init__(self, problem: PlanningProblem, settings: RKPSettings | None = None,
-                 sim: ClosedLoopSimulator | None = None, root: np.ndarray | None = None
-                 ) -> None:
+                 sim: ClosedLoopSimulator | None = None, root: np.ndarray | None = None,
+                 goal_heading: float | None = None, t_root: float = 0.0,
+                 moving: Sequence[MovingObstacle] = ()) -> None:
         """``root``: the closed-loop state (19) to grow from, when the vehicle is already
-        under way (local re-planning); default: the problem's start, actuators trimmed."""
+        under way (local re-planning); default: the problem's start, actuators trimmed.
+        ``goal_heading`` (rad): the goal also requires this heading (+-0.8 rad); goal
+        samples then aim at an approach point ``APPROACH`` m before the goal.
+        ``t_root`` (s): the root's absolute time; ``moving``: obstacles to avoid in
+        space-time."""
+        self.t_root = t_root
+        self.goal_heading = goal_heading
         self.problem = problem
         self.root = root
         self.settings = settings or RKPSettings()
         self.sim = sim or ClosedLoopSimulator(problem.vehicle)
         self.steer = Steer(self.sim, problem.checker, self.settings.step, problem.goal,
-                           problem.goal_radius)
+                           problem.goal_radius, goal_heading=goal_heading, moving=moving)
 
     def _sample(self, rng: np.random.Generator) -> np.ndarray:
         sc = self.problem.scenario
         if rng.random() < self.settings.goal_bias:
+            if self.goal_heading is not None and rng.random() < 0.5:
+                back = APPROACH * np.array([math.cos(self.goal_heading),
+                                            math.sin(self.goal_heading), 0.0])
+                return sc.goal_position - back
             return sc.goal_position.copy()
         return rng.uniform(sc.bounds_min, sc.bounds_max)
 
@@ -91,7 +108,8 @@ class RKPlanner:
             iteration += 1
             target = self._sample(rng)
             parent = self._nearest(tree, target)
-            grown = self.steer(tree.closed_loop[parent], target)
+            grown = self.steer(tree.closed_loop[parent], target,
+                               self.t_root + tree.time[parent])
             if grown.edge is None:
                 continue
             duration = self.sim.dt * len(grown.edge.controls)

@@ -5,7 +5,10 @@ sample, limited to +-30 deg from the current heading (Table 1); depth =
 the sample's depth, kept ``depth_margin`` inside the bounds; speed = the
 cruise speed.  The rollout stops once the vehicle is ``step`` metres
 (Euclidean, from the vertex) away.  Every state of the edge is simulated,
-so the edge is flyable by construction.  An edge that would leave the free
+so the edge is flyable by construction.  A goal may also require a heading
+(within a tolerance), and edges may be checked against moving obstacles in
+space-time (the vertex's absolute time plus the edge's own), as LRK's local
+trees do.  An edge that would leave the free
 space is cut ``backoff`` seconds before the first violation and kept if it
 still covers ``min_fraction`` of the step.
 """
@@ -13,6 +16,7 @@ still covers ``min_fraction`` of the step.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,6 +24,7 @@ import numpy as np
 from dynamics.autopilot import limit_heading_command
 from dynamics.simulator import ClosedLoopSimulator
 from dynamics.state import PSI, THETA
+from planner.moving import MovingObstacle, first_conflict
 from planner.tree import Edge
 from planner.validity import ValidityChecker
 
@@ -43,12 +48,17 @@ class Steer:
 
     def __init__(self, sim: ClosedLoopSimulator, checker: ValidityChecker, step: float,
                  goal: np.ndarray, goal_radius: float, depth_margin: float = 2.0,
+                 goal_heading: float | None = None, heading_tolerance: float = 0.8,
+                 moving: Sequence[MovingObstacle] = (),
                  backoff: float = 3.0, min_fraction: float = 0.25) -> None:
         self.sim = sim
         self.checker = checker
         self.step = step
         self.goal = np.asarray(goal, dtype=float)
         self.goal_radius = goal_radius
+        self.goal_heading = goal_heading
+        self.moving = tuple(moving)
+        self.heading_tolerance = heading_tolerance
         self.speed = sim.params.cruise_speed
         self.n_steps = math.ceil(1.1 * step / (self.speed * sim.dt))
         self.backoff_steps = round(backoff / sim.dt)
@@ -64,7 +74,10 @@ class Steer:
         z_cmd = float(np.clip(target[2], *self.depth_range))
         return np.array([psi_cmd, z_cmd, self.speed])
 
-    def __call__(self, closed_loop: np.ndarray, target: np.ndarray) -> SteerResult:
+    def __call__(self, closed_loop: np.ndarray, target: np.ndarray,
+                 t_start: float = 0.0) -> SteerResult:
+        """Grow an edge from ``closed_loop`` towards ``target``; ``t_start`` (s) is the
+        vertex's absolute time, against which moving obstacles are predicted."""
         roll = self.sim.rollout(closed_loop, self.reference(closed_loop, target), self.n_steps)
         positions = roll.states[:, :3]
         travelled = np.linalg.norm(positions - positions[0], axis=1)
@@ -76,10 +89,18 @@ class Steer:
             end = int(steep[0]) - 1 - self.backoff_steps
         if end >= 1 and (valid := self.checker.valid_prefix(positions[:end + 1])) < end + 1:
             end = valid - 1 - self.backoff_steps
+        if end >= 1 and self.moving:
+            meet = first_conflict(t_start + roll.t[:end + 1], positions[:end + 1], self.moving,
+                                  self.checker.clearance)
+            if meet is not None:
+                end = meet.first - 1 - self.backoff_steps
         if end < 1 or travelled[end] < self.min_fraction * min(self.step, travelled.max()):
             return SteerResult(None, False)
-        inside = np.nonzero(np.linalg.norm(positions[:end + 1] - self.goal, axis=1)
-                            <= self.goal_radius)[0]
+        arrived = np.linalg.norm(positions[:end + 1] - self.goal, axis=1) <= self.goal_radius
+        if self.goal_heading is not None:
+            off = np.angle(np.exp(1j * (roll.states[:end + 1, PSI] - self.goal_heading)))
+            arrived &= np.abs(off) <= self.heading_tolerance
+        inside = np.nonzero(arrived)[0]
         reached = len(inside) > 0
         if reached:
             end = max(int(inside[0]), 1)

@@ -105,3 +105,21 @@ def test_no_way_through_gives_fallback_with_time_to_conflict(setting: tuple) -> 
     assert tail[-1, 6] < 0.7                                  # slowed down
     assert abs(tail[-1, 2] - tail[0, 2]) < 2.0                # held depth
     assert abs(np.sin(tail[-1, 5] - tail[0, 5])) > 0.9        # turned about 90 deg
+
+
+def test_crossing_moving_obstacle_is_avoided_in_space_time(setting: tuple) -> None:
+    raw, problem, traj = setting
+    crossing = _crossing(traj, 300.0)
+    result = Replanner(problem, budget=15.0).replan(traj, 1, 100.0,
+                                                    ObstacleUpdate(moving=(crossing,)))
+    assert result.status is ReplanStatus.REPLANNED
+    new = result.trajectory
+    ob = crossing.obstacle
+    # independent space-time check: obstacle centre at each sample time, its radius
+    # grown by the documented 0.05 m per second of prediction
+    centres = ob.center + np.outer(new.t - crossing.stamp, ob.velocity)
+    gaps = (np.linalg.norm(new.states[:, :3] - centres, axis=1)
+            - (ob.radius + 0.05 * np.abs(new.t - crossing.stamp)))
+    assert gaps.min() >= raw["clearance"]
+    for static in raw["obstacles"]:
+        assert signed_distance(new.states[:, :3], static).min() >= raw["clearance"] - 1e-6
