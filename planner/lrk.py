@@ -133,32 +133,60 @@ class Replanner:
         s[NX:NX + 3] = plan.controls[index]
         return s
 
-    def _method1(self, plan: Trajectory, ls: int, lg: int, window: tuple[float, float],
-                 static: list[Obstacle], update: ObstacleUpdate,
-                 deadline: float) -> Trajectory | str:
-        """Local kinodynamic planning LS -> LG, then the rest re-flown; or why not.
-
-        The local tree checks its edges against moving obstacles in space-time; the
-        spliced plan is checked in space-time again."""
+    def _local_tree(self, plan: Trajectory, ls: int, goal: np.ndarray, radius: float,
+                    heading: float | None, bounds: tuple[np.ndarray, np.ndarray],
+                    static: list[Obstacle], update: ObstacleUpdate,
+                    deadline: float) -> Trajectory | str:
+        """A local kinodynamic tree from the plan's state at LS to a goal ball (with a
+        heading, if given); its edges are checked against moving obstacles in space-time."""
         sc = self.problem.scenario
-        t_ls = float(plan.t[ls])
-        local_obstacles = list(static)
-        around = plan.states[ls:lg + 1, :3]
-        low = np.maximum(around.min(axis=0) - LOCAL_MARGIN, sc.bounds_min)
-        high = np.minimum(around.max(axis=0) + LOCAL_MARGIN, sc.bounds_max)
-        scenario = dataclasses.replace(sc, obstacles=tuple(local_obstacles),
-                                       goal_position=plan.states[lg, :3].copy(),
-                                       goal_radius=LG_RADIUS, bounds_min=low, bounds_max=high)
-        checker = ValidityChecker(local_obstacles, sc.clearance, low, high)
+        low, high = bounds
+        scenario = dataclasses.replace(sc, obstacles=tuple(static), goal_position=goal,
+                                       goal_radius=radius, bounds_min=low, bounds_max=high)
+        checker = ValidityChecker(static, sc.clearance, low, high)
         local = PlanningProblem(scenario, self.problem.vehicle, plan.states[ls].copy(), checker)
         budget = max(deadline - time.perf_counter(), 0.05)
         result = RKPlanner(local, RKPSettings(time_budget=budget), self.sim,
-                           root=self._root(plan, ls),
-                           goal_heading=float(plan.states[lg, PSI]), t_root=t_ls,
-                           moving=update.moving).solve()
+                           root=self._root(plan, ls), goal_heading=heading,
+                           t_root=float(plan.t[ls]), moving=update.moving).solve()
         if not result.status.is_success or result.trajectory is None:
-            return f"local tree did not reach LG ({result.status.value})"
-        section = result.trajectory
+            return f"local tree did not reach its goal ({result.status.value})"
+        return result.trajectory
+
+    def _splice(self, plan: Trajectory, ls: int, pieces: list[tuple[np.ndarray, np.ndarray]]
+                ) -> Trajectory:
+        """``plan`` up to LS, then ``(states, controls)`` pieces that continue it."""
+        states = np.vstack([plan.states[:ls + 1]] + [s[1:] for s, _ in pieces])
+        controls = np.vstack([plan.controls[:ls]] + [c for _, c in pieces]
+                             + [pieces[-1][1][-1:]])
+        t = np.concatenate([plan.t[:ls + 1],
+                            plan.t[ls] + self.sim.dt * np.arange(1, len(states) - ls)])
+        return Trajectory(t, states, controls)
+
+    def _to_goal(self, plan: Trajectory, ls: int, static: list[Obstacle],
+                 update: ObstacleUpdate, deadline: float) -> Trajectory | str:
+        """Local kinodynamic planning from LS straight to the mission's goal ball (for a
+        plan that no longer reaches it, e.g. after a fallback manoeuvre)."""
+        sc = self.problem.scenario
+        section = self._local_tree(plan, ls, sc.goal_position, sc.goal_radius, None,
+                                   (sc.bounds_min, sc.bounds_max), static, update, deadline)
+        if isinstance(section, str):
+            return section
+        return self._splice(plan, ls, [(section.states, section.controls[:-1])])
+
+    def _method1(self, plan: Trajectory, ls: int, lg: int, static: list[Obstacle],
+                 update: ObstacleUpdate, deadline: float) -> Trajectory | str:
+        """Local kinodynamic planning LS -> LG, then the rest re-flown; or why not.
+        The spliced plan is checked in space-time again."""
+        sc = self.problem.scenario
+        around = plan.states[ls:lg + 1, :3]
+        bounds = (np.maximum(around.min(axis=0) - LOCAL_MARGIN, sc.bounds_min),
+                  np.minimum(around.max(axis=0) + LOCAL_MARGIN, sc.bounds_max))
+        section = self._local_tree(plan, ls, plan.states[lg, :3].copy(), LG_RADIUS,
+                                   float(plan.states[lg, PSI]), bounds, static, update,
+                                   deadline)
+        if isinstance(section, str):
+            return section.replace("its goal", "LG")
         # the rest is checked against static obstacles here, in space-time below
         follower = WaypointFollower(self.los, self._checker(static), sc.goal_position,
                                     sc.goal_radius)
@@ -172,12 +200,8 @@ class Replanner:
         rest = follower.fly(end_state, rejoin)
         if rest is None:
             return "the rest of the plan cannot be re-flown from the local goal"
-        states = np.vstack([plan.states[:ls + 1], section.states[1:], rest.states[1:]])
-        controls = np.vstack([plan.controls[:ls], section.controls[:-1], rest.controls,
-                              rest.controls[-1:]])
-        dt = self.sim.dt
-        t = np.concatenate([plan.t[:ls + 1], t_ls + dt * np.arange(1, len(states) - ls)])
-        new = Trajectory(t, states, controls)
+        new = self._splice(plan, ls, [(section.states, section.controls[:-1]),
+                                      (rest.states, rest.controls)])
         if first_conflict(new.t[ls:], new.states[ls:, :3], update.moving, sc.clearance):
             return "the spliced plan still meets a moving obstacle"
         return new
@@ -196,6 +220,25 @@ class Replanner:
         t = np.concatenate([plan.t[:now + 1], plan.t[now] + roll.t[1:]])
         return Trajectory(t, states, controls)
 
+    def _resume(self, plan: Trajectory, version: int, t_now: float, static: list[Obstacle],
+                update: ObstacleUpdate, started: float) -> ReplanResult:
+        """The plan no longer reaches the goal (a fallback is being flown): plan from LS
+        to the goal, or keep falling back."""
+        ls = min(int(np.searchsorted(plan.t, t_now + REACTION_TIME)), len(plan.t) - 2)
+        outcome = self._to_goal(plan, ls, static, update, started + self.budget)
+        stats: dict[str, Any] = {"ls_t": float(plan.t[ls]), "resumed": True}
+        stats["latency_ms"] = round(1e3 * (time.perf_counter() - started), 2)
+        if isinstance(outcome, Trajectory):
+            return ReplanResult(ReplanStatus.REPLANNED, outcome, version + 1,
+                                "local_kinodynamic_planning",
+                                ({"method": "local_kinodynamic_planning",
+                                  "outcome": "ok (LS to the goal)"},), stats)
+        return ReplanResult(ReplanStatus.NO_SAFE_REPLAN,
+                            self.fallback(plan, t_now, len(plan.t) - 1), version + 1,
+                            "fallback_turn_away",
+                            ({"method": "local_kinodynamic_planning", "outcome": outcome},),
+                            stats)
+
     def replan(self, plan: Trajectory, version: int, t_now: float,
                update: ObstacleUpdate) -> ReplanResult:
         """Check the remaining plan against ``update`` and repair it if needed."""
@@ -204,9 +247,13 @@ class Replanner:
         checker = self._checker(static)
         found = self.conflict(plan, t_now, update, checker)
         stats: dict[str, Any] = {}
-        if found is None:
+        sc = self.problem.scenario
+        complete = np.linalg.norm(plan.states[-1, :3] - sc.goal_position) <= sc.goal_radius
+        if found is None and complete:
             stats["latency_ms"] = round(1e3 * (time.perf_counter() - started), 2)
             return ReplanResult(ReplanStatus.STILL_VALID, plan, version, stats=stats)
+        if found is None:
+            return self._resume(plan, version, t_now, static, update, started)
         cp1, cp2 = found
         stats.update(cp1_t=float(plan.t[cp1]), cp2_t=float(plan.t[cp2]),
                      time_to_conflict_s=round(float(plan.t[cp1]) - t_now, 2))
@@ -217,8 +264,7 @@ class Replanner:
                               self._checker(static + swept_obstacles(update.moving, *window)))
         stats.update(ls_t=float(plan.t[min(ls, len(plan.t) - 1)]), lg_t=float(plan.t[lg]))
         if ls < cp1:
-            outcome = self._method1(plan, ls, lg, window, static, update,
-                                    started + self.budget)
+            outcome = self._method1(plan, ls, lg, static, update, started + self.budget)
             if isinstance(outcome, Trajectory):
                 stats["latency_ms"] = round(1e3 * (time.perf_counter() - started), 2)
                 return ReplanResult(ReplanStatus.REPLANNED, outcome, version + 1,
