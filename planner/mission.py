@@ -170,3 +170,23 @@ def fly_mission(problem: PlanningProblem, planner: PlannerInterface, seed: int =
     return MissionResult(status, np.asarray(times), states, np.asarray(applied), replans,
                          {"replanned_local_paths": sum(r["status"] == "REPLANNED"
                                                        for r in replans)})
+
+
+def mission_json(mission: MissionResult, plan_stats: dict[str, Any]) -> dict[str, Any]:
+    """``{"status", "executed", "replans", "stats"}`` of a mission (shared sample format)."""
+    controls = (np.vstack([mission.controls, mission.controls[-1:]]) if len(mission.controls)
+                else np.zeros((len(mission.t), 3)))
+    executed = Trajectory(mission.t, mission.states, controls).to_samples() if len(
+        mission.t) else []
+    length = float(np.linalg.norm(np.diff(mission.states[:, :3], axis=0), axis=1).sum()) \
+        if len(mission.t) > 1 else 0.0
+    stats = dict(mission.stats)
+    stats.update(
+        offspring_vertices=plan_stats.get("offspring_vertices"),
+        replanned_local_paths=sum(r["status"] == "REPLANNED" for r in mission.replans),
+        initial_path_length_m=plan_stats.get("path_length_m"),
+        path_cost_m=round(length, 3),
+        duration_s=round(float(mission.t[-1]), 3) if len(mission.t) else 0.0,
+    )
+    return {"status": mission.status, "executed": executed, "replans": mission.replans,
+            "stats": stats}

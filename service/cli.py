@@ -6,6 +6,9 @@
 - ``rksp plan SCENARIO.json [--seed N] [--time-budget S] [--no-refine]
   [-o plan.json] [--plot plan.png]``: plan with RKP and refine with NPO;
   exit 0 on EXACT, 1 when the goal was not reached, 2 on invalid input.
+- ``rksp simulate SCENARIO.json [--seed N] [--replan-budget S] [--no-refine]
+  [-o run.json] [--plot run.png]``: fly the mission with sensing and LRK
+  re-planning; exit 0 when the goal is reached.
 
 Each sub-command is a thin wrapper over a library call.
 """
@@ -20,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from dynamics.demo import run_demo
+from planner.mission import InProcessPlanner, fly_mission, mission_json
 from planner.pipeline import plan
 from planner.problem import PlanningProblem, build_problem
 from planner.rkp import RKPSettings
@@ -101,6 +105,29 @@ def _plan(args: argparse.Namespace) -> int:
     return EXIT_OK if result.status.is_success else EXIT_NOT_REACHED
 
 
+def _simulate(args: argparse.Namespace) -> int:
+    problem = build_problem(_read_json(args.scenario))
+    if not isinstance(problem, PlanningProblem):
+        return _fail(f"{problem.status.value}: {problem.message}")
+    planner = InProcessPlanner(problem, replan_budget=args.replan_budget,
+                               refine=not args.no_refine)
+    mission = fly_mission(problem, planner, args.seed)
+    payload = mission_json(mission, planner.stats)
+    _write(payload, args.output)
+    if args.plot is not None:
+        from service.plots import plot_mission
+
+        plot_mission(args.plot, problem.scenario, mission)
+    print(f"{mission.status}: {len(mission.replans)} re-plan calls,"
+          f" {payload['stats']['replanned_local_paths']} local paths re-planned,"
+          f" {payload['stats'].get('duration_s', 0):.0f} s flown")
+    for r in mission.replans:
+        if r["status"] != "STILL_VALID":
+            print(f"  t={r['t']:.0f} s {r['trigger']}: {r['status']} ({r['method']},"
+                  f" {r['latency_ms']:.0f} ms)")
+    return EXIT_OK if mission.status == "REACHED" else EXIT_NOT_REACHED
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``rksp``."""
     parser = argparse.ArgumentParser(prog="rksp", description="AUV trajectory planner")
@@ -123,6 +150,16 @@ def build_parser() -> argparse.ArgumentParser:
     plan_cmd.add_argument("-o", "--output", type=Path, help="write the plan JSON here")
     plan_cmd.add_argument("--plot", type=Path, help="write a PNG plot here")
     plan_cmd.set_defaults(handler=_plan)
+    sim = sub.add_parser("simulate", help="fly a mission: plan, sense, re-plan")
+    sim.add_argument("scenario", type=Path, help="scenario JSON with unknown/moving obstacles")
+    sim.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    sim.add_argument("--replan-budget", type=float, default=2.0,
+                     help="wall-time budget of one re-plan in s (default 2)")
+    sim.add_argument("--no-refine", action="store_true",
+                     help="fly the unrefined RKP plan (cruise speed)")
+    sim.add_argument("-o", "--output", type=Path, help="write run JSON here")
+    sim.add_argument("--plot", type=Path, help="write a PNG plot here")
+    sim.set_defaults(handler=_simulate)
     return parser
 
 

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from planner.mission import MissionResult
 from planner.result import PlanResult
 from planner.scenario import Obstacle, Scenario
 
@@ -71,6 +72,50 @@ def plot_plan(path: Path, scenario: Scenario, result: PlanResult) -> None:
         ctl.set_xlabel("t (s)")
         ctl.legend()
         ctl.set_title("controls")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def plot_mission(path: Path, scenario: Scenario, mission: MissionResult) -> None:
+    """Write a PNG: obstacles (moving ones at a few times), the executed path, the
+    times of the re-plans."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, top = plt.subplots(figsize=(9, 9))
+    for ob in scenario.obstacles:
+        outline = _footprint(ob)
+        top.fill(outline[:, 1], outline[:, 0], color="0.6", alpha=0.7, lw=0)
+    for ob in scenario.unknown_obstacles:
+        outline = _footprint(ob)
+        top.fill(outline[:, 1], outline[:, 0], color="tab:orange", alpha=0.6, lw=0)
+    end = float(mission.t[-1]) if len(mission.t) else 0.0
+    for ob in scenario.moving_obstacles:
+        for frac in np.linspace(0.0, 1.0, 5):
+            outline = _footprint(ob.moved(frac * end))
+            top.plot(outline[:, 1], outline[:, 0], color="tab:purple", lw=1, alpha=0.3 + 0.7 * frac)
+    if len(mission.t):
+        pos = mission.states[:, :3]
+        top.plot(pos[:, 1], pos[:, 0], color="tab:blue", lw=2, label="executed")
+        for r in mission.replans:
+            if r["status"] != "STILL_VALID":
+                k = int(np.searchsorted(mission.t, r["t"]))
+                top.plot(pos[k, 1], pos[k, 0], "rx", ms=10)
+    top.plot(scenario.start_position[1], scenario.start_position[0], "g^", ms=10)
+    top.add_patch(plt.Circle((scenario.goal_position[1], scenario.goal_position[0]),
+                             scenario.goal_radius, color="tab:red", fill=False, lw=2))
+    top.set_xlim(scenario.bounds_min[1], scenario.bounds_max[1])
+    top.set_ylim(scenario.bounds_min[0], scenario.bounds_max[0])
+    top.set_aspect("equal")
+    top.set_xlabel("east y (m)")
+    top.set_ylabel("north x (m)")
+    top.set_title(f"{scenario.name}: {mission.status}; x = re-plans; orange = hidden,"
+                  " purple = moving")
+    top.legend(loc="lower right")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=100)
