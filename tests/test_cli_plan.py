@@ -58,3 +58,19 @@ def test_missing_file_and_bad_json_exit_2(tmp_path: Path) -> None:
 def test_non_positive_budget_is_rejected() -> None:
     result = rksp("plan", "examples/scenarios/open-water.json", "--time-budget", "0")
     assert result.returncode == 2 and "--time-budget must be positive" in result.stderr
+
+
+def test_simulate_writes_run_json_and_plot(tmp_path: Path) -> None:
+    out, plot = tmp_path / "run.json", tmp_path / "run.png"
+    result = rksp("simulate", "examples/scenarios/unknown-static.json", "-o", str(out),
+                  "--plot", str(plot))
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.startswith("REACHED")
+    run = json.loads(out.read_text())
+    assert set(run) == {"status", "executed", "replans", "stats"}
+    assert run["status"] == "REACHED"
+    assert {"t", "trigger", "method", "status", "latency_ms"} <= set(run["replans"][0])
+    stats = run["stats"]
+    assert stats["replanned_local_paths"] >= 1
+    assert stats["offspring_vertices"] > 0 and stats["path_cost_m"] > 1000
+    assert plot.read_bytes()[:4] == b"\x89PNG"
