@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -20,6 +21,20 @@ def _footprint(ob: Obstacle) -> np.ndarray:
         return corners @ np.array([[c, s], [-s, c]]) + ob.center[:2]
     angle = np.linspace(0, 2 * np.pi, 48)
     return ob.center[:2] + ob.radius * np.column_stack([np.cos(angle), np.sin(angle)])
+
+
+def _frame(top: Any, scenario: Scenario) -> None:
+    """Start, goal ball, bounds and axis labels of a top view (north up, east right)."""
+    import matplotlib.pyplot as plt
+
+    top.plot(scenario.start_position[1], scenario.start_position[0], "g^", ms=10, label="start")
+    top.add_patch(plt.Circle((scenario.goal_position[1], scenario.goal_position[0]),
+                             scenario.goal_radius, color="tab:red", fill=False, lw=2))
+    top.set_xlim(scenario.bounds_min[1], scenario.bounds_max[1])
+    top.set_ylim(scenario.bounds_min[0], scenario.bounds_max[0])
+    top.set_aspect("equal")
+    top.set_xlabel("east y (m)")
+    top.set_ylabel("north x (m)")
 
 
 def plot_plan(path: Path, scenario: Scenario, result: PlanResult) -> None:
@@ -45,15 +60,7 @@ def plot_plan(path: Path, scenario: Scenario, result: PlanResult) -> None:
     if result.waypoints is not None:
         wp = result.waypoints.positions
         top.plot(wp[:, 1], wp[:, 0], "k.", ms=4, label="waypoints")
-    top.plot(scenario.start_position[1], scenario.start_position[0], "g^", ms=10, label="start")
-    goal = plt.Circle((scenario.goal_position[1], scenario.goal_position[0]),
-                      scenario.goal_radius, color="tab:red", fill=False, lw=2)
-    top.add_patch(goal)
-    top.set_xlim(scenario.bounds_min[1], scenario.bounds_max[1])
-    top.set_ylim(scenario.bounds_min[0], scenario.bounds_max[0])
-    top.set_aspect("equal")
-    top.set_xlabel("east y (m)")
-    top.set_ylabel("north x (m)")
+    _frame(top, scenario)
     top.set_title(f"{scenario.name}: {result.status.value}, "
                   f"{result.stats.get('offspring_vertices', 0)} vertices")
     top.legend(loc="lower right")
@@ -105,14 +112,7 @@ def plot_mission(path: Path, scenario: Scenario, mission: MissionResult) -> None
             if r["status"] != "STILL_VALID":
                 k = int(np.searchsorted(mission.t, r["t"]))
                 top.plot(pos[k, 1], pos[k, 0], "rx", ms=10)
-    top.plot(scenario.start_position[1], scenario.start_position[0], "g^", ms=10)
-    top.add_patch(plt.Circle((scenario.goal_position[1], scenario.goal_position[0]),
-                             scenario.goal_radius, color="tab:red", fill=False, lw=2))
-    top.set_xlim(scenario.bounds_min[1], scenario.bounds_max[1])
-    top.set_ylim(scenario.bounds_min[0], scenario.bounds_max[0])
-    top.set_aspect("equal")
-    top.set_xlabel("east y (m)")
-    top.set_ylabel("north x (m)")
+    _frame(top, scenario)
     top.set_title(f"{scenario.name}: {mission.status}; x = re-plans; orange = hidden,"
                   " purple = moving")
     top.legend(loc="lower right")
