@@ -99,14 +99,17 @@ class Replanner:
         hits = []
         prefix = checker.valid_prefix(positions)
         if prefix < len(positions):
-            bad = [i for i in range(max(prefix - 1, 0), len(positions))
-                   if not checker.point_valid(positions[i])]
-            first = bad[0] if bad else prefix
-            last = first
-            for i in bad:
-                if i - last > 20:
-                    break
-                last = i
+            # CP1: first invalid sample; CP2: last invalid one before 5 s of valid samples
+            first, last, clear_run = prefix, prefix, 0
+            for i in range(max(prefix - 1, 0), len(positions)):
+                if checker.point_valid(positions[i]):
+                    clear_run += 1
+                    if clear_run >= 50 and last >= first:
+                        break
+                else:
+                    if clear_run or i == max(prefix - 1, 0):
+                        first = min(first, i)
+                    last, clear_run = i, 0
             hits.append((first, last))
         moving = first_conflict(plan.t[start:], positions, update.moving,
                                 self.problem.scenario.clearance)
@@ -263,7 +266,12 @@ class Replanner:
         lg = self._local_goal(plan, cp2,
                               self._checker(static + swept_obstacles(update.moving, *window)))
         stats.update(ls_t=float(plan.t[min(ls, len(plan.t) - 1)]), lg_t=float(plan.t[lg]))
-        if ls < cp1:
+        near_goal = (np.linalg.norm(plan.states[lg, :3] - sc.goal_position)
+                     <= sc.goal_radius + LG_OFFSET)
+        if ls < cp1 and near_goal:
+            # the conflict is close to the end: the local goal is the mission's goal
+            outcome = self._to_goal(plan, ls, static, update, started + self.budget)
+        elif ls < cp1:
             outcome = self._method1(plan, ls, lg, static, update, started + self.budget)
             if isinstance(outcome, Trajectory):
                 stats["latency_ms"] = round(1e3 * (time.perf_counter() - started), 2)
