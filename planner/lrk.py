@@ -268,11 +268,11 @@ class Replanner:
         stats.update(ls_t=float(plan.t[min(ls, len(plan.t) - 1)]), lg_t=float(plan.t[lg]))
         near_goal = (np.linalg.norm(plan.states[lg, :3] - sc.goal_position)
                      <= sc.goal_radius + LG_OFFSET)
-        if ls < cp1 and near_goal:
-            # the conflict is close to the end: the local goal is the mission's goal
-            outcome = self._to_goal(plan, ls, static, update, started + self.budget)
-        elif ls < cp1:
-            outcome = self._method1(plan, ls, lg, static, update, started + self.budget)
+        if ls < cp1:
+            # near the end of the plan the local goal is the mission's goal itself
+            outcome = (self._to_goal(plan, ls, static, update, started + self.budget)
+                       if near_goal else
+                       self._method1(plan, ls, lg, static, update, started + self.budget))
             if isinstance(outcome, Trajectory):
                 stats["latency_ms"] = round(1e3 * (time.perf_counter() - started), 2)
                 return ReplanResult(ReplanStatus.REPLANNED, outcome, version + 1,

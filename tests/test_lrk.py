@@ -123,3 +123,19 @@ def test_crossing_moving_obstacle_is_avoided_in_space_time(setting: tuple) -> No
     assert gaps.min() >= raw["clearance"]
     for static in raw["obstacles"]:
         assert signed_distance(new.states[:, :3], static).min() >= raw["clearance"] - 1e-6
+
+
+def test_obstacle_near_the_goal_is_avoided_with_the_goal_as_local_goal(setting: tuple) -> None:
+    raw, problem, traj = setting
+    # a blocker 40 s before the end of the plan: LG would fall inside the goal region
+    blocker = _sphere_on_path(traj, float(traj.t[-1]) - 40.0, 6.0, "late")
+    update = ObstacleUpdate(static=(parse_obstacle(blocker, "late"),))
+    t_now = float(traj.t[-1]) - 120.0
+    result = Replanner(problem, budget=20.0).replan(traj, 1, t_now, update)
+    assert result.status is ReplanStatus.REPLANNED, result.tried
+    goal = raw["goal"]
+    lg = int(np.searchsorted(traj.t, result.stats["lg_t"]))
+    assert np.linalg.norm(traj.states[lg, :3] - goal["position"]) <= goal["radius"] + 40.0
+    new = result.trajectory
+    assert signed_distance(new.states[:, :3], blocker).min() >= raw["clearance"] - 1e-6
+    assert np.linalg.norm(new.states[-1, :3] - goal["position"]) <= goal["radius"]
