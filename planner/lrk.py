@@ -1,11 +1,17 @@
 """LRK (first part): local re-planning around obstacle updates (section 3.3/3.4).
 
-Implemented so far: conflict detection on the remaining trajectory (static
-updates, and moving obstacles in space-time), the collision points CP1/CP2,
-the local start LS and local goal LG, method 1 (local kinodynamic planning
-LS -> LG, then the rest of the plan re-flown through its own points), the
-state-continuous splice, and the safe fallback manoeuvre.  Methods 2-4 of
-the paper are not implemented yet; the result lists the methods tried.
+Conflict detection on the remaining trajectory (static updates, and moving
+obstacles in space-time) gives the collision points CP1/CP2, the local start
+LS and the local goal LG.  The four methods of the paper are tried in order,
+each reported by name: 1. local kinodynamic planning (a local tree LS -> LG,
+then the rest of the plan re-flown through its own points); 2. local tree
+path extraction (that tree's branch nearest LG, continued towards the
+frontier local goal LG2 further on); 3. reactive kinodynamic planning (an
+evasive edge from the current state, then a local tree from its end, the
+second local start SLS, to LG); 4. reactive-local tree path extraction
+(that tree's branch, towards LG2).  Every new section is spliced
+continuously in state and checked in space-time; if all fail, the safe
+fallback manoeuvre.
 
 Reaction-time rule: LS is the plan's sample ``REACTION_TIME`` seconds after
 the request time (the re-planning budget plus a margin for sending the new
@@ -28,7 +34,7 @@ from dynamics.state import PSI
 from planner.follow import WaypointFollower
 from planner.moving import MovingObstacle, first_conflict, swept_obstacles
 from planner.problem import PlanningProblem
-from planner.result import Trajectory
+from planner.result import PlanResult, Trajectory
 from planner.rkp import RKPlanner, RKPSettings
 from planner.scenario import Obstacle
 from planner.validity import ValidityChecker
@@ -41,6 +47,8 @@ FALLBACK_SPEED = 0.5     # m/s, slow steerage speed of the fallback manoeuvre
 FALLBACK_TIME = 60.0     # s of fallback manoeuvre returned
 SWEEP_MARGIN = 40.0      # s around the conflict over which moving obstacles are swept
 LOCAL_MARGIN = 150.0     # m around the LS..LG section: the local tree's sampling box
+EVADE_TIME = 20.0        # s of the reactive methods' evasive edge
+LOCAL_SHARE = 0.6        # share of the budget for methods 1-2 (the rest: 3-4)
 
 
 class ReplanStatus(StrEnum):
@@ -81,9 +89,11 @@ def updated_obstacles(known: Sequence[Obstacle], update: ObstacleUpdate) -> list
 class Replanner:
     """Re-plans one problem's trajectory against obstacle updates."""
 
-    def __init__(self, problem: PlanningProblem, budget: float = 1.0) -> None:
+    def __init__(self, problem: PlanningProblem, budget: float = 1.0,
+                 reaction_time: float = REACTION_TIME) -> None:
         self.problem = problem
         self.budget = budget
+        self.reaction_time = reaction_time
         self.sim = ClosedLoopSimulator(problem.vehicle)
         self.los = ClosedLoopSimulator(problem.vehicle, guidance="los")
 
@@ -139,9 +149,10 @@ class Replanner:
     def _local_tree(self, plan: Trajectory, ls: int, goal: np.ndarray, radius: float,
                     heading: float | None, bounds: tuple[np.ndarray, np.ndarray],
                     static: list[Obstacle], update: ObstacleUpdate,
-                    deadline: float) -> Trajectory | str:
+                    deadline: float) -> PlanResult:
         """A local kinodynamic tree from the plan's state at LS to a goal ball (with a
-        heading, if given); its edges are checked against moving obstacles in space-time."""
+        heading, if given); its edges are checked against moving obstacles in space-time.
+        The result is EXACT, or APPROXIMATE with the branch nearest the goal."""
         sc = self.problem.scenario
         low, high = bounds
         scenario = dataclasses.replace(sc, obstacles=tuple(static), goal_position=goal,
@@ -149,12 +160,9 @@ class Replanner:
         checker = ValidityChecker(static, sc.clearance, low, high)
         local = PlanningProblem(scenario, self.problem.vehicle, plan.states[ls].copy(), checker)
         budget = max(deadline - time.perf_counter(), 0.05)
-        result = RKPlanner(local, RKPSettings(time_budget=budget), self.sim,
-                           root=self._root(plan, ls), goal_heading=heading,
-                           t_root=float(plan.t[ls]), moving=update.moving).solve()
-        if not result.status.is_success or result.trajectory is None:
-            return f"local tree did not reach its goal ({result.status.value})"
-        return result.trajectory
+        return RKPlanner(local, RKPSettings(time_budget=budget), self.sim,
+                         root=self._root(plan, ls), goal_heading=heading,
+                         t_root=float(plan.t[ls]), moving=update.moving).solve()
 
     def _splice(self, plan: Trajectory, ls: int, pieces: list[tuple[np.ndarray, np.ndarray]]
                 ) -> Trajectory:
@@ -168,46 +176,86 @@ class Replanner:
 
     def _to_goal(self, plan: Trajectory, ls: int, static: list[Obstacle],
                  update: ObstacleUpdate, deadline: float) -> Trajectory | str:
-        """Local kinodynamic planning from LS straight to the mission's goal ball (for a
-        plan that no longer reaches it, e.g. after a fallback manoeuvre)."""
+        """Local kinodynamic planning from LS straight to the mission's goal ball (near the
+        end of a plan, or for a plan that no longer reaches it after a fallback)."""
         sc = self.problem.scenario
-        section = self._local_tree(plan, ls, sc.goal_position, sc.goal_radius, None,
-                                   (sc.bounds_min, sc.bounds_max), static, update, deadline)
-        if isinstance(section, str):
-            return section
+        tree = self._local_tree(plan, ls, sc.goal_position, sc.goal_radius, None,
+                                (sc.bounds_min, sc.bounds_max), static, update, deadline)
+        if not tree.status.is_success or tree.trajectory is None:
+            return f"local tree did not reach the goal ({tree.status.value})"
+        section = tree.trajectory
         return self._splice(plan, ls, [(section.states, section.controls[:-1])])
 
-    def _method1(self, plan: Trajectory, ls: int, lg: int, static: list[Obstacle],
-                 update: ObstacleUpdate, deadline: float) -> Trajectory | str:
-        """Local kinodynamic planning LS -> LG, then the rest re-flown; or why not.
-        The spliced plan is checked in space-time again."""
+    def _continue(self, base: Trajectory, ls: int, section: Trajectory, plan: Trajectory,
+                  resume: int, static: list[Obstacle], update: ObstacleUpdate
+                  ) -> Trajectory | str:
+        """``base`` up to LS, the local ``section``, then ``plan`` re-flown through its
+        points after sample ``resume``; checked in space-time."""
         sc = self.problem.scenario
-        around = plan.states[ls:lg + 1, :3]
-        bounds = (np.maximum(around.min(axis=0) - LOCAL_MARGIN, sc.bounds_min),
-                  np.minimum(around.max(axis=0) + LOCAL_MARGIN, sc.bounds_max))
-        section = self._local_tree(plan, ls, plan.states[lg, :3].copy(), LG_RADIUS,
-                                   float(plan.states[lg, PSI]), bounds, static, update,
-                                   deadline)
-        if isinstance(section, str):
-            return section.replace("its goal", "LG")
-        # the rest is checked against static obstacles here, in space-time below
         follower = WaypointFollower(self.los, self._checker(static), sc.goal_position,
                                     sc.goal_radius)
-        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(plan.states[lg:, :3],
-                                                                      axis=0), axis=1))])
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(
+            np.diff(plan.states[resume:, :3], axis=0), axis=1))])
         marks = np.searchsorted(arc, np.arange(REJOIN_SPACING, arc[-1], REJOIN_SPACING))
-        rejoin = plan.states[lg + marks, :3] if len(marks) else np.zeros((0, 3))
+        rejoin = plan.states[resume + marks, :3] if len(marks) else np.zeros((0, 3))
         end_state = self.sim.initial_state(section.states[-1])
         end_state[NX:NX + 3] = section.controls[-1]
-        rejoin = _reachable_tail(rejoin, end_state)
-        rest = follower.fly(end_state, rejoin)
+        rest = follower.fly(end_state, _reachable_tail(rejoin, end_state))
         if rest is None:
-            return "the rest of the plan cannot be re-flown from the local goal"
-        new = self._splice(plan, ls, [(section.states, section.controls[:-1]),
+            return "the rest of the plan cannot be re-flown from the section's end"
+        new = self._splice(base, ls, [(section.states, section.controls[:-1]),
                                       (rest.states, rest.controls)])
         if first_conflict(new.t[ls:], new.states[ls:, :3], update.moving, sc.clearance):
             return "the spliced plan still meets a moving obstacle"
         return new
+
+    def _local_methods(self, base: Trajectory, ls: int, plan: Trajectory, lg: int,
+                       static: list[Obstacle], update: ObstacleUpdate, deadline: float,
+                       names: tuple[str, str]) -> list[tuple[str, Trajectory | str]]:
+        """One local tree from ``base`` at ``ls`` towards LG; first its path to LG
+        (``names[0]``), else the extraction of its branch nearest LG continued towards the
+        frontier local goal LG2, ``LG_OFFSET`` m further (``names[1]``)."""
+        sc = self.problem.scenario
+        around = np.vstack([base.states[ls:, :3], plan.states[lg:lg + 1, :3]])
+        bounds = (np.maximum(around.min(axis=0) - LOCAL_MARGIN, sc.bounds_min),
+                  np.minimum(around.max(axis=0) + LOCAL_MARGIN, sc.bounds_max))
+        tree = self._local_tree(base, ls, plan.states[lg, :3].copy(), LG_RADIUS,
+                                float(plan.states[lg, PSI]), bounds, static, update, deadline)
+        outcomes: list[tuple[str, Trajectory | str]] = []
+        if tree.status.is_success and tree.trajectory is not None:
+            outcome = self._continue(base, ls, tree.trajectory, plan, lg, static, update)
+            outcomes.append((names[0], outcome))
+            if isinstance(outcome, Trajectory):
+                return outcomes
+        else:
+            outcomes.append((names[0], f"local tree did not reach LG ({tree.status.value})"))
+        if tree.trajectory is None:
+            outcomes.append((names[1], "the local tree has no branch to extract"))
+            return outcomes
+        lg2 = self._local_goal(plan, lg, self._checker(static))
+        outcomes.append((names[1], self._continue(base, ls, tree.trajectory, plan, lg2, static,
+                                                  update)))
+        return outcomes
+
+    def _evasive_base(self, plan: Trajectory, t_now: float, cp1: int, static: list[Obstacle],
+                      update: ObstacleUpdate) -> tuple[Trajectory, int] | str:
+        """The plan up to now plus an evasive edge (turn 30 deg away from the conflict,
+        hold depth, cruise, ``EVADE_TIME`` s): the base of the reactive methods, with its
+        end, the second local start SLS."""
+        now = int(np.searchsorted(plan.t, t_now))
+        x = plan.states[now]
+        towards = plan.states[cp1, :2] - x[:2]
+        side = np.sign(np.sin(np.arctan2(towards[1], towards[0]) - x[PSI])) or 1.0
+        reference = np.array([x[PSI] - side * self.problem.vehicle.yaw_cmd_step_max, x[2],
+                              self.problem.vehicle.cruise_speed])
+        roll = self.sim.rollout(self._root(plan, now), reference, round(EVADE_TIME / self.sim.dt))
+        if self._checker(static).valid_prefix(roll.states[:, :3]) < len(roll.states):
+            return "the evasive edge is not collision-free"
+        if first_conflict(plan.t[now] + roll.t, roll.states[:, :3], update.moving,
+                          self.problem.scenario.clearance):
+            return "the evasive edge meets a moving obstacle"
+        base = self._splice(plan, now, [(roll.states, roll.controls)])
+        return base, len(base.t) - 1
 
     def fallback(self, plan: Trajectory, t_now: float, conflict_index: int) -> Trajectory:
         """Slow down, hold depth and turn away from the conflict point."""
@@ -227,7 +275,7 @@ class Replanner:
                 update: ObstacleUpdate, started: float) -> ReplanResult:
         """The plan no longer reaches the goal (a fallback is being flown): plan from LS
         to the goal, or keep falling back."""
-        ls = min(int(np.searchsorted(plan.t, t_now + REACTION_TIME)), len(plan.t) - 2)
+        ls = min(int(np.searchsorted(plan.t, t_now + self.reaction_time)), len(plan.t) - 2)
         outcome = self._to_goal(plan, ls, static, update, started + self.budget)
         stats: dict[str, Any] = {"ls_t": float(plan.t[ls]), "resumed": True}
         stats["latency_ms"] = round(1e3 * (time.perf_counter() - started), 2)
@@ -260,32 +308,55 @@ class Replanner:
         cp1, cp2 = found
         stats.update(cp1_t=float(plan.t[cp1]), cp2_t=float(plan.t[cp2]),
                      time_to_conflict_s=round(float(plan.t[cp1]) - t_now, 2))
-        tried = []
-        ls = int(np.searchsorted(plan.t, t_now + REACTION_TIME))
+        ls = int(np.searchsorted(plan.t, t_now + self.reaction_time))
         window = (float(plan.t[cp1]) - SWEEP_MARGIN, float(plan.t[cp2]) + SWEEP_MARGIN)
         lg = self._local_goal(plan, cp2,
                               self._checker(static + swept_obstacles(update.moving, *window)))
         stats.update(ls_t=float(plan.t[min(ls, len(plan.t) - 1)]), lg_t=float(plan.t[lg]))
-        near_goal = (np.linalg.norm(plan.states[lg, :3] - sc.goal_position)
-                     <= sc.goal_radius + LG_OFFSET)
-        if ls < cp1:
-            # near the end of the plan the local goal is the mission's goal itself
-            outcome = (self._to_goal(plan, ls, static, update, started + self.budget)
-                       if near_goal else
-                       self._method1(plan, ls, lg, static, update, started + self.budget))
-            if isinstance(outcome, Trajectory):
-                stats["latency_ms"] = round(1e3 * (time.perf_counter() - started), 2)
-                return ReplanResult(ReplanStatus.REPLANNED, outcome, version + 1,
-                                    "local_kinodynamic_planning",
-                                    ({"method": "local_kinodynamic_planning",
-                                      "outcome": "ok"},), stats)
-            tried.append({"method": "local_kinodynamic_planning", "outcome": outcome})
-        else:
-            tried.append({"method": "local_kinodynamic_planning",
-                          "outcome": "conflict sooner than the reaction time"})
+        tried = self._methods(plan, t_now, ls, cp1, lg, static, update, started)
         stats["latency_ms"] = round(1e3 * (time.perf_counter() - started), 2)
+        for name, outcome in tried:
+            if isinstance(outcome, Trajectory):
+                return ReplanResult(ReplanStatus.REPLANNED, outcome, version + 1, name,
+                                    _report(tried), stats)
         return ReplanResult(ReplanStatus.NO_SAFE_REPLAN, self.fallback(plan, t_now, cp1),
-                            version + 1, "fallback_turn_away", tuple(tried), stats)
+                            version + 1, "fallback_turn_away", _report(tried), stats)
+
+    def _methods(self, plan: Trajectory, t_now: float, ls: int, cp1: int, lg: int,
+                 static: list[Obstacle], update: ObstacleUpdate,
+                 started: float) -> list[tuple[str, Trajectory | str]]:
+        """The four methods of section 3.3 in order, until one gives a plan."""
+        sc = self.problem.scenario
+        tried: list[tuple[str, Trajectory | str]] = []
+        local_deadline = started + LOCAL_SHARE * self.budget
+        if ls >= cp1:
+            reason = "conflict sooner than the reaction time"
+            tried += [("local_kinodynamic_planning", reason),
+                      ("local_tree_path_extraction", reason)]
+        elif np.linalg.norm(plan.states[lg, :3] - sc.goal_position) <= sc.goal_radius + LG_OFFSET:
+            # near the end of the plan the local goal is the mission's goal itself
+            tried.append(("local_kinodynamic_planning",
+                          self._to_goal(plan, ls, static, update, local_deadline)))
+        else:
+            tried += self._local_methods(plan, ls, plan, lg, static, update, local_deadline,
+                                         ("local_kinodynamic_planning",
+                                          "local_tree_path_extraction"))
+        if any(isinstance(outcome, Trajectory) for _, outcome in tried):
+            return tried
+        evasive = self._evasive_base(plan, t_now, cp1, static, update)
+        if isinstance(evasive, str):
+            return [*tried, ("reactive_kinodynamic_planning", evasive),
+                    ("reactive_local_tree_path_extraction", evasive)]
+        base, sls = evasive
+        return tried + self._local_methods(base, sls, plan, lg, static, update,
+                                           started + self.budget,
+                                           ("reactive_kinodynamic_planning",
+                                            "reactive_local_tree_path_extraction"))
+
+
+def _report(tried: list[tuple[str, Trajectory | str]]) -> tuple[dict[str, Any], ...]:
+    return tuple({"method": name, "outcome": "ok" if isinstance(outcome, Trajectory)
+                  else outcome} for name, outcome in tried)
 
 
 def _reachable_tail(points: np.ndarray, state: np.ndarray, ahead: float = 60.0) -> np.ndarray:

@@ -139,3 +139,34 @@ def test_obstacle_near_the_goal_is_avoided_with_the_goal_as_local_goal(setting: 
     new = result.trajectory
     assert signed_distance(new.states[:, :3], blocker).min() >= raw["clearance"] - 1e-6
     assert np.linalg.norm(new.states[-1, :3] - goal["position"]) <= goal["radius"]
+
+
+@pytest.mark.parametrize(("ahead", "reaction", "method"), [
+    # LG lies far enough past the evasive edge's end (SLS): method 3 reaches it
+    (45.0, 50.0, "reactive_kinodynamic_planning"),
+    # LG lies just past SLS: method 3's tree cannot arrive with LG's heading, and
+    # method 4 extracts its branch nearest LG and continues towards LG2
+    (25.0, 30.0, "reactive_local_tree_path_extraction"),
+])
+def test_conflict_sooner_than_reaction_time_uses_reactive_methods(
+        setting: tuple, ahead: float, reaction: float, method: str) -> None:
+    raw, problem, traj = setting
+    t_now = 100.0
+    blocker = _sphere_on_path(traj, t_now + ahead, 4.0, "close")
+    update = ObstacleUpdate(static=(parse_obstacle(blocker, "close"),))
+    # the reaction time puts LS beyond CP1: methods 1 and 2 cannot apply
+    replanner = Replanner(problem, budget=3.0, reaction_time=reaction)
+    result = replanner.replan(traj, 1, t_now, update)
+    names = [entry["method"] for entry in result.tried]
+    assert names[:2] == ["local_kinodynamic_planning", "local_tree_path_extraction"]
+    assert result.tried[0]["outcome"] == "conflict sooner than the reaction time"
+    assert result.status is ReplanStatus.REPLANNED, result.tried
+    assert result.method == method
+    new = result.trajectory
+    now = int(np.searchsorted(traj.t, t_now))
+    assert np.array_equal(new.states[:now + 1], traj.states[:now + 1])
+    assert np.linalg.norm(np.diff(new.states[:, :3], axis=0), axis=1).max() < 0.5
+    for ob in [*raw["obstacles"], blocker]:
+        assert signed_distance(new.states[:, :3], ob).min() >= raw["clearance"] - 1e-6
+    goal = raw["goal"]
+    assert np.linalg.norm(new.states[-1, :3] - goal["position"]) <= goal["radius"]
