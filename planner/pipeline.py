@@ -25,8 +25,12 @@ def _as_trajectory(states: np.ndarray, controls: np.ndarray, dt: float) -> Traje
 
 
 def plan(problem: PlanningProblem, settings: RKPSettings, refine_path: bool = True,
-         sim: ClosedLoopSimulator | None = None) -> PlanResult:
-    """Plan with RKP and, unless ``refine_path`` is False, refine with NPO."""
+         sim: ClosedLoopSimulator | None = None,
+         refine_budget: float | None = None) -> PlanResult:
+    """Plan with RKP and, unless ``refine_path`` is False, refine with NPO.
+
+    IPOPT's wall-time limit is what remains of ``settings.time_budget``, capped at
+    ``refine_budget`` (s) when given."""
     started = time.perf_counter()
     sim = sim or ClosedLoopSimulator(problem.vehicle)
     rkp = RKPlanner(problem, settings, sim).solve()
@@ -51,6 +55,8 @@ def plan(problem: PlanningProblem, settings: RKPSettings, refine_path: bool = Tr
     stats["pruned"] = path_figures(warm.states, warm.duration, len(waypoints.positions))
     u_start = sim.initial_state(problem.start_state)[NX:NX + 3]
     remaining = settings.time_budget - (time.perf_counter() - started)
+    if refine_budget is not None:
+        remaining = min(remaining, refine_budget)
     refined, refinement = refine(problem, warm, u_start, remaining)
     timings["build_s"] = refinement.pop("build_time_s")
     timings["solve_s"] = refinement.pop("solve_time_s")

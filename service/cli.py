@@ -45,7 +45,7 @@ def _demo(args: argparse.Namespace) -> int:
         return EXIT_OK
     print(f"planning {args.scenario} (seed 0, RKP + NPO):")
     plan_args = argparse.Namespace(scenario=args.scenario, seed=0, time_budget=30.0,
-                                   max_iterations=50_000, no_refine=False,
+                                   max_iterations=50_000, no_refine=False, refine_budget=None,
                                    output=Path("rksp-demo-plan.json"),
                                    plot=Path("rksp-demo-plan.png"))
     status = _plan(plan_args)
@@ -81,7 +81,8 @@ def _plan(args: argparse.Namespace) -> int:
         return _fail(f"{problem.status.value}: {problem.message}")
     settings = RKPSettings(seed=args.seed, time_budget=args.time_budget,
                            max_iterations=args.max_iterations)
-    result = plan(problem, settings, refine_path=not args.no_refine)
+    result = plan(problem, settings, refine_path=not args.no_refine,
+                  refine_budget=args.refine_budget)
     payload = result.to_json()
     _write(payload, args.output)
     if args.plot is not None:
@@ -147,6 +148,9 @@ def build_parser() -> argparse.ArgumentParser:
                       help="iteration cap (default 50000)")
     plan_cmd.add_argument("--no-refine", action="store_true",
                       help="skip NPO (pruning and multiple-shooting refinement)")
+    plan_cmd.add_argument("--refine-budget", type=float, default=None,
+                          help="cap on IPOPT's wall time in s (default: what the time budget"
+                          " leaves)")
     plan_cmd.add_argument("-o", "--output", type=Path, help="write the plan JSON here")
     plan_cmd.add_argument("--plot", type=Path, help="write a PNG plot here")
     plan_cmd.set_defaults(handler=_plan)

@@ -84,15 +84,14 @@ def test_no_refine_returns_the_rkp_path() -> None:
 
 def test_budget_too_small_for_ipopt_falls_back_to_the_pruned_path() -> None:
     raw, problem = load("narrow-passage")
-    # RKP finishes in well under the budget; IPOPT gets what is left, far too little
-    probe = plan(problem, RKPSettings(seed=0), refine_path=False)
-    budget = probe.stats["planning_time_s"] + 0.3
-    result = plan(problem, RKPSettings(seed=0, time_budget=budget))
+    # RKP has its full budget; IPOPT's wall-time limit is capped far below its need
+    result = plan(problem, RKPSettings(seed=0), refine_budget=0.05)
     assert result.status is PlanStatus.EXACT
     refinement = result.stats["refinement"]
     assert refinement["accepted"] is False
     assert "IPOPT" in refinement["reason"]
     assert refinement["ipopt_status"] != "Solve_Succeeded"
+    assert refinement["wall_time_limit_s"] == pytest.approx(0.1)  # floor of the limit
     assert result.stats["duration_s"] == pytest.approx(result.stats["pruned"]["duration_s"])
     assert "refined" not in result.stats
     assert check_trajectory(result.to_json()["trajectory"], raw) == []
