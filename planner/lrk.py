@@ -216,7 +216,8 @@ class Replanner:
         (``names[0]``), else the extraction of its branch nearest LG continued towards the
         frontier local goal LG2, ``LG_OFFSET`` m further (``names[1]``)."""
         sc = self.problem.scenario
-        around = np.vstack([base.states[ls:, :3], plan.states[lg:lg + 1, :3]])
+        first = min(int(np.searchsorted(plan.t, base.t[ls])), lg)
+        around = np.vstack([base.states[ls:ls + 1, :3], plan.states[first:lg + 1, :3]])
         bounds = (np.maximum(around.min(axis=0) - LOCAL_MARGIN, sc.bounds_min),
                   np.minimum(around.max(axis=0) + LOCAL_MARGIN, sc.bounds_max))
         tree = self._local_tree(base, ls, plan.states[lg, :3].copy(), LG_RADIUS,
