@@ -129,6 +129,14 @@ def _simulate(args: argparse.Namespace) -> int:
     return EXIT_OK if mission.status == "REACHED" else EXIT_NOT_REACHED
 
 
+def _scenario_arguments(command: argparse.ArgumentParser, output: str) -> None:
+    """The scenario, seed, JSON output and plot arguments shared by plan and simulate."""
+    command.add_argument("scenario", type=Path, help="scenario JSON (docs/scenario-format.md)")
+    command.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    command.add_argument("-o", "--output", type=Path, help=f"write the {output} JSON here")
+    command.add_argument("--plot", type=Path, help="write a PNG plot here")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``rksp``."""
     parser = argparse.ArgumentParser(prog="rksp", description="AUV trajectory planner")
@@ -140,29 +148,23 @@ def build_parser() -> argparse.ArgumentParser:
                       help="scenario to plan after the dynamics demo (default: open-water)")
     demo.set_defaults(handler=_demo)
     plan_cmd = sub.add_parser("plan", help="plan a trajectory for a scenario file")
-    plan_cmd.add_argument("scenario", type=Path, help="scenario JSON (docs/scenario-format.md)")
-    plan_cmd.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    _scenario_arguments(plan_cmd, "plan")
     plan_cmd.add_argument("--time-budget", type=float, default=30.0,
-                      help="planning wall-time budget in s (default 30)")
+                          help="planning wall-time budget in s (default 30)")
     plan_cmd.add_argument("--max-iterations", type=int, default=50_000,
-                      help="iteration cap (default 50000)")
+                          help="iteration cap (default 50000)")
     plan_cmd.add_argument("--no-refine", action="store_true",
-                      help="skip NPO (pruning and multiple-shooting refinement)")
+                          help="skip NPO (pruning and multiple-shooting refinement)")
     plan_cmd.add_argument("--refine-budget", type=float, default=None,
                           help="cap on IPOPT's wall time in s (default: what the time budget"
                           " leaves)")
-    plan_cmd.add_argument("-o", "--output", type=Path, help="write the plan JSON here")
-    plan_cmd.add_argument("--plot", type=Path, help="write a PNG plot here")
     plan_cmd.set_defaults(handler=_plan)
     sim = sub.add_parser("simulate", help="fly a mission: plan, sense, re-plan")
-    sim.add_argument("scenario", type=Path, help="scenario JSON with unknown/moving obstacles")
-    sim.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    _scenario_arguments(sim, "run")
     sim.add_argument("--replan-budget", type=float, default=2.0,
                      help="wall-time budget of one re-plan in s (default 2)")
     sim.add_argument("--no-refine", action="store_true",
                      help="fly the unrefined RKP plan (cruise speed)")
-    sim.add_argument("-o", "--output", type=Path, help="write run JSON here")
-    sim.add_argument("--plot", type=Path, help="write a PNG plot here")
     sim.set_defaults(handler=_simulate)
     return parser
 
