@@ -28,6 +28,7 @@ from dynamics.integrator import rk4
 from dynamics.model import auv_ode
 from dynamics.parameters import VehicleParameters
 from dynamics.state import NU, NX, PSI
+from planner.result import Trajectory
 
 #: RK4 sub-steps of one fine step
 FINE_SUBSTEPS = 2
@@ -130,3 +131,63 @@ def track(p: VehicleParameters, nodes: np.ndarray, controls: np.ndarray, T: floa
         previous = u
     t = step * np.arange(n * m + 1)
     return TrackedFlight(t, np.asarray(flown), np.asarray(applied), ref, defect)
+
+
+#: control steps per call of the compiled tracking rollout
+TRACK_CHUNK = 100
+
+
+@lru_cache(maxsize=8)
+def _tracking_rollout(p: VehicleParameters) -> tuple[ca.Function, NativeFunction | None]:
+    """``TRACK_CHUNK`` steps of feed-forward plus LQR tracking, as one function of
+    ``([x; u_prev] (15), [u_ff; x_ref; h; vec(K)] (52 x n))`` giving
+    ``[x_next; u_applied]`` (15 x n); the step ``h`` (s) and gain ``K`` are per step."""
+    x, previous = ca.SX.sym("x", NX), ca.SX.sym("u_prev", NU)
+    feed_forward, ref = ca.SX.sym("u_ff", NU), ca.SX.sym("x_ref", NX)
+    h, gain = ca.SX.sym("h"), ca.SX.sym("K", NU, NX)
+    e = x - ref
+    c, s = ca.cos(ref[PSI]), ca.sin(ref[PSI])
+    rotated = ca.vertcat(c * e[0] + s * e[1], -s * e[0] + c * e[1], e[2:PSI],
+                         ca.atan2(ca.sin(e[PSI]), ca.cos(e[PSI])), e[PSI + 1:])
+    u = feed_forward - gain @ rotated
+    slew = ca.vertcat(p.fin_rate_max * h, p.fin_rate_max * h, 1e9)
+    u = ca.fmin(ca.fmax(u, previous - slew), previous + slew)
+    u = ca.fmin(ca.fmax(u, ca.DM([-p.fin_max, -p.fin_max, p.thrust_min])),
+                ca.DM([p.fin_max, p.fin_max, p.thrust_max]))
+    x_next = rk4(auv_ode(p), x, u, h, FINE_SUBSTEPS)
+    per_step = ca.vertcat(feed_forward, ref, h, gain.reshape((-1, 1)))
+    step = ca.Function("track_step", [ca.vertcat(x, previous), per_step],
+                       [ca.vertcat(x_next, u)])
+    roll = step.mapaccum("track_rollout", TRACK_CHUNK)
+    return roll, compile_native(roll)
+
+
+def track_reference(p: VehicleParameters, x0: np.ndarray, u_prev: np.ndarray,
+                    reference: Trajectory) -> tuple[np.ndarray, np.ndarray]:
+    """Fly ``reference`` (its states, controls and steps) from ``x0`` with the LQR tracker
+    (gain of the step rounded to 0.01 s): flown states (N, 12), applied controls (N-1, 3)."""
+    symbolic, native = _tracking_rollout(p)
+    steps = np.diff(reference.t)
+    n = len(steps)
+    gains = {h: lqr_gain(p, h).reshape(-1, order="F") for h in np.unique(np.round(steps, 2))}
+    block = np.hstack([reference.controls[:n], reference.states[:n], steps[:, None],
+                       np.array([gains[h] for h in np.round(steps, 2)])])
+    chunks = -(-n // TRACK_CHUNK)
+    block = np.vstack([block, np.repeat(block[-1:], chunks * TRACK_CHUNK - n, axis=0)])
+    carry = np.concatenate([x0, u_prev])
+    out = []
+    for k in range(chunks):
+        inputs = block[k * TRACK_CHUNK:(k + 1) * TRACK_CHUNK].T
+        result = native(carry, inputs)[0] if native is not None else np.asarray(
+            symbolic(carry, inputs))
+        out.append(result.T)
+        carry = result[:, -1]
+    flown = np.vstack(out)[:n]
+    return np.vstack([x0[None, :], flown[:, :NX]]), flown[:, NX:]
+
+
+def warm_up_tracker(p: VehicleParameters, h: float) -> None:
+    """Compile (or load) the tracker and compute the gain of step ``h`` (s) ahead of the
+    first time-critical call."""
+    _tracking_rollout(p)
+    lqr_gain(p, round(h, 2))

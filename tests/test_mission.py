@@ -48,9 +48,7 @@ def test_unknown_static_missions_avoid_the_hidden_obstacles(seed: int) -> None:
     assert mission.stats["replanned_local_paths"] >= 1
 
 
-# seed 4: RKP's initial plan does not reach the goal within its 30 s budget
-# (bench.rkp: 9/10 seeds on this scenario); the mission then reports PLAN_FAILED
-@pytest.mark.parametrize("seed", [0, 1, 2, 3, 5])
+@pytest.mark.parametrize("seed", range(5))
 def test_dynamic_missions_avoid_the_moving_obstacles(seed: int) -> None:
     raw, problem = _problem("dynamic")
     # unrefined plans fly at cruise speed, the speed the moving obstacles are timed for
