@@ -1,4 +1,4 @@
-"""LRK (first part): conflict detection in space-time, STILL_VALID, method 1, fallback."""
+"""LRK: conflict detection in space-time, STILL_VALID, the four methods, tracking back, fallback."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from planner.conflict import detour_points, find_conflict
 from planner.lrk import ObstacleUpdate, Replanner, ReplanStatus
 from planner.moving import MovingObstacle, first_conflict
 from planner.pipeline import plan
@@ -15,6 +16,9 @@ from planner.problem import PlanningProblem, build_problem
 from planner.result import Trajectory
 from planner.rkp import RKPSettings
 from planner.scenario import parse_obstacle
+from planner.sections import join_error
+from planner.tracking import FineStepper, lqr_gain, path_frame_error, track_reference
+from planner.validity import ValidityChecker
 from tests.trajectory_check import signed_distance
 
 SCENARIO = Path(__file__).resolve().parent.parent / "examples" / "scenarios" / "unknown-static.json"
@@ -170,3 +174,69 @@ def test_conflict_sooner_than_reaction_time_uses_reactive_methods(
         assert signed_distance(new.states[:, :3], ob).min() >= raw["clearance"] - 1e-6
     goal = raw["goal"]
     assert np.linalg.norm(new.states[-1, :3] - goal["position"]) <= goal["radius"]
+
+
+def test_method_2_extracts_the_branch_when_the_local_tree_is_cut_short(setting: tuple) -> None:
+    raw, problem, traj = setting
+    blocker = _sphere_on_path(traj, 300.0, 10.0, "b")
+    update = ObstacleUpdate(static=(parse_obstacle(blocker, "b"),))
+    # four iterations (a deterministic stand-in for a spent time budget): the local tree
+    # cannot reach LG, so method 1 fails and method 2 extracts its branch nearest LG
+    replanner = Replanner(problem, budget=5.0, local_iterations=4)
+    result = replanner.replan(traj, 1, 100.0, update)
+    assert result.tried[0] == {"method": "local_kinodynamic_planning",
+                               "outcome": "local tree did not reach LG (APPROXIMATE)"}
+    assert result.status is ReplanStatus.REPLANNED, result.tried
+    assert result.method == "local_tree_path_extraction"
+    new = result.trajectory
+    ls = int(np.searchsorted(traj.t, result.stats["ls_t"]))
+    assert np.array_equal(new.states[:ls + 1], traj.states[:ls + 1])
+    assert np.linalg.norm(np.diff(new.states[:, :3], axis=0), axis=1).max() < 0.5
+    for ob in [*raw["obstacles"], blocker]:
+        assert signed_distance(new.states[:, :3], ob).min() >= raw["clearance"] - 1e-6
+    goal = raw["goal"]
+    assert np.linalg.norm(new.states[-1, :3] - goal["position"]) <= goal["radius"]
+
+
+def test_detour_points_are_free_and_beside_the_conflict(setting: tuple) -> None:
+    raw, problem, traj = setting
+    blocker = _sphere_on_path(traj, 250.0, 15.0, "b")
+    static = [*problem.scenario.obstacles, parse_obstacle(blocker, "b")]
+    checker = ValidityChecker(static, raw["clearance"], problem.scenario.bounds_min,
+                              problem.scenario.bounds_max)
+    found = find_conflict(traj, 100.0, checker, ())
+    assert found is not None
+    points = detour_points(traj, *found, checker)
+    assert len(points) >= 2
+    centre = np.asarray(blocker["center"])
+    for point in points:
+        assert checker.point_valid(point)
+        # outside the blocker's clearance, but within reach of it
+        assert 15.0 + raw["clearance"] < np.linalg.norm(point - centre) < 15.0 + 110.0
+
+
+def test_tracking_back_joins_the_old_plan_within_tolerance(setting: tuple) -> None:
+    _, problem, traj = setting
+    k = int(np.searchsorted(traj.t, 200.0))
+    reference = Trajectory(traj.t[k:k + 1200], traj.states[k:k + 1200], traj.controls[k:k + 1200])
+    start = reference.states[0].copy()
+    start[1] += 6.0          # 6 m to the side, 0.3 rad off the reference heading
+    start[5] += 0.3
+    flown, applied = track_reference(problem.vehicle, start, reference.controls[0], reference)
+    error = join_error(flown, reference.states)
+    assert error[0] > 1.0 and error[-1] <= 1.0          # off at first, joined at the end
+    assert np.abs(applied[:, :2]).max() <= problem.vehicle.fin_max + 1e-12
+    # the compiled tracker is the documented law: an independent step-by-step replay
+    stepper, gain = FineStepper(problem.vehicle), lqr_gain(problem.vehicle, 0.1)
+    x, previous = start.copy(), reference.controls[0].copy()
+    slew = np.array([problem.vehicle.fin_rate_max * 0.1] * 2 + [np.inf])
+    low = np.array([-problem.vehicle.fin_max, -problem.vehicle.fin_max,
+                    problem.vehicle.thrust_min])
+    high = np.array([problem.vehicle.fin_max, problem.vehicle.fin_max,
+                     problem.vehicle.thrust_max])
+    for j in range(300):
+        u = reference.controls[j] - gain @ path_frame_error(x, reference.states[j])
+        u = np.clip(np.clip(u, previous - slew, previous + slew), low, high)
+        x = stepper(x, u, float(reference.t[j + 1] - reference.t[j]))
+        previous = u
+        assert np.allclose(x, flown[j + 1], atol=1e-9)
