@@ -113,6 +113,7 @@ def fly_mission(problem: PlanningProblem, planner: PlannerInterface, seed: int =
     applied: list[np.ndarray] = []
     replans: list[dict[str, Any]] = []
     next_ping, last_moving_update = 0.0, -math.inf
+    conflict_left = False
     lo = np.array([-problem.vehicle.fin_max, -problem.vehicle.fin_max,
                    problem.vehicle.thrust_min])
     hi = np.array([problem.vehicle.fin_max, problem.vehicle.fin_max,
@@ -138,6 +139,8 @@ def fly_mission(problem: PlanningProblem, planner: PlannerInterface, seed: int =
             seen_moving.update(in_view)
             if np.linalg.norm(trajectory.states[-1, :3] - sc.goal_position) > sc.goal_radius:
                 trigger = trigger or "the plan does not reach the goal (fallback)"
+            if conflict_left:
+                trigger = trigger or "a known conflict remains on the plan"
             if trigger is not None:
                 if in_view:
                     last_moving_update = t
@@ -150,6 +153,7 @@ def fly_mission(problem: PlanningProblem, planner: PlannerInterface, seed: int =
                                 "latency_ms": round(1e3 * (time.perf_counter() - started), 1)})
                 if result.status is not ReplanStatus.STILL_VALID:
                     trajectory, version = result.trajectory, result.version
+                conflict_left = "remaining_conflict" in result.stats
         k = int(np.searchsorted(trajectory.t, t + 1e-9, side="right")) - 1
         if k >= len(trajectory.t) - 1:
             return MissionResult("STALLED", np.asarray(times), np.asarray(executed),

@@ -83,9 +83,10 @@ def prune(problem: PlanningProblem, rkp: Trajectory, waypoints: Waypoints
     return stage2, stats
 
 
-def _warm_start(traj: Trajectory) -> tuple[np.ndarray, np.ndarray, float, int]:
+def _warm_start(traj: Trajectory, nodes: int | None = None
+                ) -> tuple[np.ndarray, np.ndarray, float, int]:
     T0 = traj.duration
-    n = int(np.clip(round(T0 / NODE_SPACING), 10, 600))
+    n = nodes or int(np.clip(round(T0 / NODE_SPACING), 10, 600))
     times = np.linspace(0.0, T0, n + 1)
     index = np.clip(np.searchsorted(traj.t, times), 0, len(traj.t) - 1)
     X0 = traj.states[index]
@@ -126,9 +127,11 @@ def certify(problem: PlanningProblem, flight: TrackedFlight) -> tuple[str | None
 
 
 def refine(problem: PlanningProblem, warm: Trajectory, u_start: np.ndarray,
-           wall_time: float) -> tuple[Trajectory | None, dict[str, Any]]:
-    """Multiple-shooting refinement of ``warm``; (trajectory, figures) or (None, reason)."""
-    X0, U0, T0, n = _warm_start(warm)
+           wall_time: float, nodes: int | None = None
+           ) -> tuple[Trajectory | None, dict[str, Any]]:
+    """Multiple-shooting refinement of ``warm``; (trajectory, figures) or (None, reason).
+    ``nodes``: shooting intervals (default: one per ``NODE_SPACING`` s, 10 to 600)."""
+    X0, U0, T0, n = _warm_start(warm, nodes)
     shape = OCPShape(problem.vehicle, n, 2 * SLOTS, SUBSTEPS)
     built = time.perf_counter()
     ocp = ocp_for(shape)

@@ -133,7 +133,10 @@ class MultipleShootingOCP:
         self._layout = (NX * (n + 1), NU * n)
         self._g_sizes = [int(e.numel()) for e in g]
         self._deadline = _Deadline(w.numel(), sum(self._g_sizes), params.numel())
+        # NaN trial points (RK4 over a wild step) are rejected by IPOPT's line search;
+        # the outcome is in the status, so their evaluation warnings are not printed
         options = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False,
+                   "show_eval_warnings": False,
                    "ipopt.tol": 1e-6, "ipopt.acceptable_tol": 1e-4, "ipopt.max_iter": 500,
                    "ipopt.mu_strategy": "adaptive", "iteration_callback": self._deadline,
                    **JIT_OPTIONS}

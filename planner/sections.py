@@ -99,24 +99,29 @@ class SectionBuilder:
                resume: int, static: list[Obstacle], moving: Sequence[MovingObstacle]
                ) -> Trajectory | str:
         """``base`` up to LS, the local ``section``, then back onto ``plan`` at or after
-        sample ``resume``: tracked back onto it (:meth:`track_back`), or else ``plan``
-        re-flown through its points; checked in space-time.  A plan, or why not."""
+        sample ``resume``: tracked back onto it (:meth:`track_back`; what is new is checked
+        in space-time, the rest of ``plan`` is left to the caller's next conflict check),
+        or else ``plan`` re-flown through its points (all checked).  A plan, or why not."""
+        clearance = self.problem.scenario.clearance
         tracked = self.track_back(base, ls, section, plan, resume, static)
-        new = tracked if tracked is not None else self.refly(base, ls, section, plan, resume,
-                                                             static)
-        if isinstance(new, str):
-            return new
-        if first_conflict(new.t[ls:], new.states[ls:, :3], moving,
-                          self.problem.scenario.clearance):
+        if tracked is not None:
+            new, joined = tracked
+            if not first_conflict(new.t[ls:joined + 1], new.states[ls:joined + 1, :3], moving,
+                                  clearance):
+                return new
+        flown = self.refly(base, ls, section, plan, resume, static)
+        if isinstance(flown, str):
+            return flown
+        if first_conflict(flown.t[ls:], flown.states[ls:, :3], moving, clearance):
             return "the spliced plan still meets a moving obstacle"
-        return new
+        return flown
 
     def track_back(self, base: Trajectory, ls: int, section: Trajectory, plan: Trajectory,
-                   resume: int, static: list[Obstacle]) -> Trajectory | None:
+                   resume: int, static: list[Obstacle]) -> tuple[Trajectory, int] | None:
         """From the section's end, fly ``plan`` (from its sample nearest the end, near
-        ``resume``) with the LQR tracker until the state is back on it within
-        ``JOIN_TOLERANCE``, then ``plan`` itself; None if it does not converge within
-        ``JOIN_TIME`` or the flown path is not valid."""
+        ``resume``) with the LQR tracker until the state is back on it within the join
+        tolerances, then ``plan`` itself: the spliced plan and the index where it joins;
+        None if it does not converge within ``JOIN_TIME`` or the flown piece is invalid."""
         end = section.states[-1]
         window = np.arange(max(resume - 100, 0), min(resume + 300, len(plan.t) - 1))
         if not len(window):
@@ -136,10 +141,9 @@ class SectionBuilder:
         tracked = Trajectory(reference.t[:k + 1], flown[:k + 1],
                              np.vstack([applied[:k], applied[k - 1:k]]))
         tail = Trajectory(plan.t[j + k:], plan.states[j + k:], plan.controls[j + k:])
-        if len(tail.t) < 2 or self.checker(static).valid_prefix(
-                np.vstack([tracked.states[:, :3], tail.states[:, :3]])) < k + 1 + len(tail.t):
+        if len(tail.t) < 2 or self.checker(static).valid_prefix(tracked.states[:, :3]) <= k:
             return None
-        return self.splice(base, ls, [section, tracked, tail])
+        return self.splice(base, ls, [section, tracked, tail]), ls + len(section.t) - 1 + k
 
     def refly(self, base: Trajectory, ls: int, section: Trajectory, plan: Trajectory,
               resume: int, static: list[Obstacle]) -> Trajectory | str:

@@ -240,3 +240,46 @@ def test_tracking_back_joins_the_old_plan_within_tolerance(setting: tuple) -> No
         x = stepper(x, u, float(reference.t[j + 1] - reference.t[j]))
         previous = u
         assert np.allclose(x, flown[j + 1], atol=1e-9)
+
+
+def test_two_conflicts_in_one_update_are_both_repaired(setting: tuple) -> None:
+    raw, problem, traj = setting
+    first = _sphere_on_path(traj, 250.0, 10.0, "first")
+    second = _sphere_on_path(traj, 420.0, 10.0, "second")
+    update = ObstacleUpdate(static=(parse_obstacle(first, "first"),
+                                    parse_obstacle(second, "second")))
+    result = Replanner(problem, budget=20.0, refine=False).replan(traj, 1, 100.0, update)
+    assert result.status is ReplanStatus.REPLANNED, result.tried
+    assert "remaining_conflict" not in result.stats
+    assert [entry["outcome"] for entry in result.tried].count("ok") == 2
+    new = result.trajectory
+    for ob in [*raw["obstacles"], first, second]:
+        assert signed_distance(new.states[:, :3], ob).min() >= raw["clearance"] - 1e-6
+    goal = raw["goal"]
+    assert np.linalg.norm(new.states[-1, :3] - goal["position"]) <= goal["radius"]
+
+
+def test_the_re_planned_section_is_refined_when_the_budget_allows(setting: tuple) -> None:
+    raw, problem, traj = setting
+    blocker = _sphere_on_path(traj, 250.0, 15.0, "new1")
+    update = ObstacleUpdate(static=(parse_obstacle(blocker, "new1"),))
+    plain = Replanner(problem, budget=20.0, refine=False).replan(traj, 1, 100.0, update)
+    refined = Replanner(problem, budget=20.0).replan(traj, 1, 100.0, update)
+    assert "refinement" not in plain.stats
+    figures = refined.stats["refinement"]
+    assert figures["accepted"], figures
+    assert figures["ipopt_status"] == "Solve_Succeeded"
+    assert figures["after_s"] < figures["before_s"]
+    new = refined.trajectory
+    ls = int(np.searchsorted(traj.t, refined.stats["ls_t"]))
+    assert np.array_equal(new.states[:ls + 1], traj.states[:ls + 1])
+    assert np.linalg.norm(np.diff(new.states[:, :3], axis=0), axis=1).max() < 0.5
+    for ob in [*raw["obstacles"], blocker]:
+        assert signed_distance(new.states[:, :3], ob).min() >= raw["clearance"] - 1e-6
+    # the refined plan arrives sooner than the plain repair of the same conflict
+    assert new.t[-1] < plain.trajectory.t[-1]
+    # and no budget, no refinement: the reason is reported
+    tight = Replanner(problem, budget=0.2).replan(traj, 1, 100.0, update)
+    if tight.status is ReplanStatus.REPLANNED:
+        assert tight.stats["refinement"]["accepted"] is False
+        assert "budget" in tight.stats["refinement"]["reason"]
