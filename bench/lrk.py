@@ -1,19 +1,24 @@
-"""LRK: re-plan latency by method and trigger, and missions flown without collision.
+"""LRK: re-plan latency by method and trigger, refinement, and missions flown without collision.
 
-Run: ``.venv/bin/python -m bench.lrk`` (``--seeds 10``).  Flies the
-``unknown-static`` (refined plans) and ``dynamic`` (unrefined plans, at the
-cruise speed the moving obstacles are timed for) missions; prints the
-re-plan latency p50 / p95 / max per method and per trigger kind, the outcome
-counts, and the missions that reached the goal with the executed path clear
-of every obstacle (hidden and moving ones included, at the sample's time),
-checked with the FCL checker and the space-time distance.  Goals (issue 5):
-p95 latency of method 1 < 100 ms; 100 % collision-free missions.
+Run: ``.venv/bin/python -m bench.lrk`` (``--seeds 10``, ``--budget 2``).  Flies the
+``unknown-static`` (refined initial plans) and ``dynamic`` (unrefined initial
+plans, at the cruise speed the moving obstacles are timed for) missions with
+re-planning in process; prints, per method and per trigger kind, the time
+to a safe repaired plan (``plan_ms``: the method's answer, before any NPO
+refinement of the new section) and the whole call's latency (with the
+refinement, which runs while budget is left), p50 / p95 / max; the
+refinement's outcome and the refined/unrefined section duration; and the
+missions that reached the goal with the executed path clear of every
+obstacle (hidden and moving ones included, at the sample's time), checked
+with the FCL checker and the space-time distance.  Goals (issue 5): p95
+time to a repaired plan by method 1 < 100 ms; 100 % collision-free missions.
 """
 
 from __future__ import annotations
 
 import argparse
 from collections import defaultdict
+from typing import Any
 
 import numpy as np
 
@@ -40,43 +45,78 @@ def collision_free(problem: PlanningProblem, mission: MissionResult) -> bool:
 
 
 def _kind(trigger: str) -> str:
-    return trigger.split(" ")[0] + " " + trigger.split(" ")[1] if " " in trigger else trigger
+    words = trigger.split(" ")
+    return " ".join(words[:2]) if words[0] in ("unknown", "moving") else trigger
+
+
+def _table(title: str, table: dict[str, list[float]]) -> None:
+    print(f"{title:44} {'n':>4} {'p50':>8} {'p95':>8} {'max':>8}")
+    for key, values in sorted(table.items()):
+        v = np.asarray(values)
+        print(f"  {key:42} {len(v):4d} {np.median(v):8.1f} {np.percentile(v, 95):8.1f}"
+              f" {v.max():8.1f}")
+    print()
+
+
+def _refinements(entries: list[dict[str, Any]]) -> None:
+    done = [e for e in entries if "nodes" in e]
+    accepted = [e for e in done if e["accepted"]]
+    reasons: dict[str, int] = defaultdict(int)
+    for e in entries:
+        if not e["accepted"]:
+            reasons[e["reason"]] += 1
+    print(f"section refinement: {len(entries)} sections, {len(done)} solved by IPOPT,"
+          f" {len(accepted)} accepted")
+    if accepted:
+        ratio = np.array([e["after_s"] / e["before_s"] for e in accepted])
+        solve = np.array([e["solve_ms"] for e in done])
+        print(f"  refined/unrefined section duration: median {np.median(ratio):.3f},"
+              f" max {ratio.max():.3f}; IPOPT solve p50 {np.median(solve):.0f} ms,"
+              f" p95 {np.percentile(solve, 95):.0f} ms")
+    for reason, count in sorted(reasons.items()):
+        print(f"  not refined ({count}): {reason}")
+    print()
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=10)
+    parser.add_argument("--budget", type=float, default=2.0, help="re-plan budget (s)")
     args = parser.parse_args()
-    latency: dict[str, list[float]] = defaultdict(list)
+    plan_ms: dict[str, list[float]] = defaultdict(list)
+    call_ms: dict[str, list[float]] = defaultdict(list)
     by_trigger: dict[str, list[float]] = defaultdict(list)
     outcomes: dict[str, int] = defaultdict(int)
+    refinements: list[dict[str, Any]] = []
     for name, refine in (("unknown-static", True), ("dynamic", False)):
         problem = _load(name)
         reached = safe = 0
         for seed in range(args.seeds):
-            mission = fly_mission(problem, InProcessPlanner(problem, refine=refine), seed)
+            planner = InProcessPlanner(problem, replan_budget=args.budget, refine=refine)
+            mission = fly_mission(problem, planner, seed)
             ok = mission.status == "REACHED"
             clear = ok and collision_free(problem, mission)
             reached += ok
             safe += clear
             for r in mission.replans:
                 method = r["method"] or "check only (STILL_VALID)"
-                latency[method].append(r["latency_ms"])
+                call_ms[method].append(r["latency_ms"])
+                if "plan_ms" in r:
+                    plan_ms[method].append(r["plan_ms"])
                 by_trigger[_kind(r["trigger"])].append(r["latency_ms"])
                 outcomes[f"{method}: {r['status']}"] += 1
+                if "refinement" in r:
+                    refinements.append(r["refinement"])
             print(f"{name:15} seed {seed}: {mission.status:11} collision-free {clear},"
                   f" {len(mission.replans)} re-plan calls"
                   + (f" ({mission.stats['reason']})" if "reason" in mission.stats else ""),
                   flush=True)
         print(f"{name}: {safe}/{args.seeds} missions reached the goal collision-free"
               f" ({reached} reached)\n")
-    print(f"{'latency ms':40} {'n':>4} {'p50':>8} {'p95':>8} {'max':>8}")
-    for table in (latency, by_trigger):
-        for key, values in sorted(table.items()):
-            v = np.asarray(values)
-            print(f"{key:40} {len(v):4d} {np.median(v):8.1f} {np.percentile(v, 95):8.1f}"
-                  f" {v.max():8.1f}")
-        print()
+    _table("time to a safe repaired plan, ms", plan_ms)
+    _table("whole call (with section refinement), ms", call_ms)
+    _table("whole call by trigger, ms", by_trigger)
+    _refinements(refinements)
     for key, count in sorted(outcomes.items()):
         print(f"{key}: {count}")
 

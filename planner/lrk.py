@@ -210,8 +210,10 @@ class Replanner:
                                   deadline, c.hints)
         outcomes: list[tuple[str, Outcome]] = []
         if tree.status.is_success and tree.trajectory is not None:
-            outcome = self._finish(tree.trajectory, call, lambda section: self.sections.rejoin(
-                base, ls, section, plan, c.lg, c.static, c.moving), c.static)
+            outcome = self._finish(tree.trajectory, float(base.t[ls]), call,
+                                   lambda section: self.sections.rejoin(
+                                       base, ls, section, plan, c.lg, c.static, c.moving),
+                                   c.static)
             outcomes.append((names[0], outcome))
             if isinstance(outcome, Trajectory):
                 return outcomes
@@ -222,20 +224,22 @@ class Replanner:
             return outcomes
         lg2 = local_goal(plan, c.lg, self.sections.checker(c.static))
         outcomes.append((names[1], self._finish(
-            tree.trajectory, call, lambda section: self.sections.rejoin(
+            tree.trajectory, float(base.t[ls]), call, lambda section: self.sections.rejoin(
                 base, ls, section, plan, lg2, c.static, c.moving), c.static)))
         return outcomes
 
-    def _finish(self, section: Trajectory, call: _Call, join: Callable[[Trajectory], Outcome],
-                static: list[Obstacle], goal: np.ndarray | None = None,
-                goal_radius: float = 0.0) -> Outcome:
-        """The plan ``join`` makes with ``section``; when it is one and the budget allows,
-        the plan with the section refined by NPO instead, if that one also joins (in
-        space-time: the OCP itself sees only the static obstacles)."""
+    def _finish(self, section: Trajectory, t0: float, call: _Call,
+                join: Callable[[Trajectory], Outcome], static: list[Obstacle],
+                goal: np.ndarray | None = None, goal_radius: float = 0.0) -> Outcome:
+        """The plan ``join`` makes with ``section`` (starting at ``t0`` s); when it is one
+        and the budget allows, the plan with the section refined by NPO instead, if that
+        one also joins (in space-time: the OCP itself sees only the static obstacles).
+        Reports ``plan_ms`` and the new section's time span ``section_t``."""
         plain = join(section)
         if isinstance(plain, str):
             return plain
         call.report["plan_ms"] = _ms(call.started)
+        call.report["section_t"] = [round(t0, 3), round(t0 + section.duration, 3)]
         if not self.refine:
             return plain
         refined, figures = refine_section(self.problem, section, static, goal, goal_radius,
@@ -247,6 +251,7 @@ class Replanner:
         if isinstance(better, str):
             figures.update(accepted=False, reason=f"refined section: {better}")
             return plain
+        call.report["section_t"] = [round(t0, 3), round(t0 + refined.duration, 3)]
         return better
 
     def _to_goal(self, plan: Trajectory, ls: int, static: list[Obstacle],
@@ -260,8 +265,9 @@ class Replanner:
                                   hints)
         if not tree.status.is_success or tree.trajectory is None:
             return f"local tree did not reach the goal ({tree.status.value})"
-        return self._finish(tree.trajectory, call, lambda section: self._joined_at_goal(
-            plan, ls, section, moving), static, sc.goal_position, sc.goal_radius)
+        return self._finish(tree.trajectory, float(plan.t[ls]), call,
+                            lambda section: self._joined_at_goal(plan, ls, section, moving),
+                            static, sc.goal_position, sc.goal_radius)
 
     def _joined_at_goal(self, plan: Trajectory, ls: int, section: Trajectory,
                         moving: Sequence[MovingObstacle]) -> Outcome:

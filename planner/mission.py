@@ -90,6 +90,8 @@ class MissionResult:
     controls: np.ndarray
     replans: list[dict[str, Any]] = field(default_factory=list)
     stats: dict[str, Any] = field(default_factory=dict)
+    initial: np.ndarray | None = None                 # positions (N, 3) of the first plan
+    sections: list[np.ndarray] = field(default_factory=list)  # re-planned sections' positions
 
 
 def fly_mission(problem: PlanningProblem, planner: PlannerInterface, seed: int = 0,
@@ -114,6 +116,8 @@ def fly_mission(problem: PlanningProblem, planner: PlannerInterface, seed: int =
     replans: list[dict[str, Any]] = []
     next_ping, last_moving_update = 0.0, -math.inf
     conflict_left = False
+    initial_positions = trajectory.states[:, :3].copy()
+    sections: list[np.ndarray] = []
     lo = np.array([-problem.vehicle.fin_max, -problem.vehicle.fin_max,
                    problem.vehicle.thrust_min])
     hi = np.array([problem.vehicle.fin_max, problem.vehicle.fin_max,
@@ -148,17 +152,17 @@ def fly_mission(problem: PlanningProblem, planner: PlannerInterface, seed: int =
                 update = ObstacleUpdate(static=tuple(revealed.values()), moving=reports)
                 started = time.perf_counter()
                 result = planner.replan(trajectory, version, t, update)
-                replans.append({"t": round(t, 2), "trigger": trigger, "method": result.method,
-                                "status": result.status.value,
-                                "latency_ms": round(1e3 * (time.perf_counter() - started), 1)})
+                replans.append(_record(t, trigger, result, time.perf_counter() - started))
                 if result.status is not ReplanStatus.STILL_VALID:
                     trajectory, version = result.trajectory, result.version
+                    sections.append(_section(trajectory, result.stats.get("section_t")))
                 conflict_left = "remaining_conflict" in result.stats
         k = int(np.searchsorted(trajectory.t, t + 1e-9, side="right")) - 1
         if k >= len(trajectory.t) - 1:
             return MissionResult("STALLED", np.asarray(times), np.asarray(executed),
                                  np.asarray(applied), replans,
-                                 {"reason": "the plan ended outside the goal ball"})
+                                 {"reason": "the plan ended outside the goal ball"},
+                                 initial_positions, sections)
         step = float(trajectory.t[k + 1] - trajectory.t[k])
         gain = lqr_gain(problem.vehicle, round(step, 6))
         u = np.clip(trajectory.controls[k] - gain @ path_frame_error(x, trajectory.states[k]),
@@ -173,7 +177,28 @@ def fly_mission(problem: PlanningProblem, planner: PlannerInterface, seed: int =
               else "STALLED")
     return MissionResult(status, np.asarray(times), states, np.asarray(applied), replans,
                          {"replanned_local_paths": sum(r["status"] == "REPLANNED"
-                                                       for r in replans)})
+                                                       for r in replans)},
+                         initial_positions, sections)
+
+
+def _section(trajectory: Trajectory, span: list[float] | None) -> np.ndarray:
+    """Positions of a new plan over its re-planned section's time span (the fallback's
+    or resumed plan's whole rest when no span is reported)."""
+    if span is None:
+        return trajectory.states[:, :3].copy()
+    first, last = np.searchsorted(trajectory.t, span)
+    return trajectory.states[first:last + 1, :3].copy()
+
+
+def _record(t: float, trigger: str, result: ReplanResult, latency: float) -> dict[str, Any]:
+    """One entry of the re-plan log (latency in ms as seen by the mission loop)."""
+    entry: dict[str, Any] = {"t": round(t, 2), "trigger": trigger, "method": result.method,
+                             "status": result.status.value, "latency_ms": round(1e3 * latency, 1)}
+    if "plan_ms" in result.stats:
+        entry["plan_ms"] = result.stats["plan_ms"]
+    if "refinement" in result.stats:
+        entry["refinement"] = result.stats["refinement"]
+    return entry
 
 
 def mission_json(mission: MissionResult, plan_stats: dict[str, Any]) -> dict[str, Any]:

@@ -1,10 +1,11 @@
-"""The pieces LRK builds a repaired plan from: local trees, splices, re-flown rests,
-the reactive methods' evasive edge and the fallback manoeuvre.
+"""The pieces LRK builds a repaired plan from: local trees, splices, the way back
+onto the old plan, the reactive methods' evasive edge and the fallback manoeuvre.
 
 Every piece starts from a state of the plan it continues (the closed-loop
 state with the plan's actuator positions), so a splice is continuous in
-state; every spliced plan is checked in space-time against the moving
-obstacles before it is returned.
+state.  What a splice adds is checked against the static obstacles and, in
+space-time, the moving ones; the old plan it joins again is left to the
+re-planner's next conflict check.
 """
 
 from __future__ import annotations

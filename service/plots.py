@@ -86,8 +86,8 @@ def plot_plan(path: Path, scenario: Scenario, result: PlanResult) -> None:
 
 
 def plot_mission(path: Path, scenario: Scenario, mission: MissionResult) -> None:
-    """Write a PNG: obstacles (moving ones at a few times), the executed path, the
-    times of the re-plans."""
+    """Write a PNG: obstacles (moving ones at a few times), the initial plan, the
+    re-planned sections, the executed path, and where the re-plans were made."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -105,9 +105,15 @@ def plot_mission(path: Path, scenario: Scenario, mission: MissionResult) -> None
         for frac in np.linspace(0.0, 1.0, 5):
             outline = _footprint(ob.moved(frac * end))
             top.plot(outline[:, 1], outline[:, 0], color="tab:purple", lw=1, alpha=0.3 + 0.7 * frac)
+    if mission.initial is not None:
+        top.plot(mission.initial[:, 1], mission.initial[:, 0], color="0.3", lw=1, ls="--",
+                 label="initial plan")
+    for i, section in enumerate(mission.sections):
+        top.plot(section[:, 1], section[:, 0], color="tab:red", lw=1.5,
+                 label="re-planned sections" if i == 0 else None)
     if len(mission.t):
         pos = mission.states[:, :3]
-        top.plot(pos[:, 1], pos[:, 0], color="tab:blue", lw=2, label="executed")
+        top.plot(pos[:, 1], pos[:, 0], color="tab:blue", lw=2, alpha=0.7, label="executed")
         for r in mission.replans:
             if r["status"] != "STILL_VALID":
                 k = int(np.searchsorted(mission.t, r["t"]))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import time
 from pathlib import Path
 
 import numpy as np
@@ -16,6 +17,7 @@ from planner.problem import PlanningProblem, build_problem
 from planner.result import Trajectory
 from planner.rkp import RKPSettings
 from planner.scenario import parse_obstacle
+from planner.section_npo import refine_section
 from planner.sections import join_error
 from planner.tracking import FineStepper, lqr_gain, path_frame_error, track_reference
 from planner.validity import ValidityChecker
@@ -278,8 +280,17 @@ def test_the_re_planned_section_is_refined_when_the_budget_allows(setting: tuple
         assert signed_distance(new.states[:, :3], ob).min() >= raw["clearance"] - 1e-6
     # the refined plan arrives sooner than the plain repair of the same conflict
     assert new.t[-1] < plain.trajectory.t[-1]
-    # and no budget, no refinement: the reason is reported
-    tight = Replanner(problem, budget=0.2).replan(traj, 1, 100.0, update)
-    if tight.status is ReplanStatus.REPLANNED:
-        assert tight.stats["refinement"]["accepted"] is False
-        assert "budget" in tight.stats["refinement"]["reason"]
+
+
+def test_no_budget_left_means_no_refinement_and_says_so(setting: tuple) -> None:
+    _, problem, traj = setting
+    section = Trajectory(traj.t[:600], traj.states[:600], traj.controls[:600])
+    refined, figures = refine_section(problem, section, list(problem.scenario.obstacles),
+                                      None, 0.0, deadline=time.perf_counter() + 0.1)
+    assert refined is None
+    assert figures["accepted"] is False
+    assert "of budget left" in figures["reason"]
+    too_long = Trajectory(traj.t[:3000], traj.states[:3000], traj.controls[:3000])
+    refined, figures = refine_section(problem, too_long, [], None, 0.0,
+                                      deadline=time.perf_counter() + 60.0)
+    assert refined is None and figures["reason"] == "section too long to refine in a re-plan"
