@@ -135,7 +135,7 @@ class RKPlanner:
                 steered[kind].add(parent)
             grown = [self._extend(tree, parent, target)]
             child, reached = grown[0]
-            if (child is not None and not reached
+            if (s.goal_connect > 0.0 and child is not None and not reached
                     and np.linalg.norm(tree.position(child) - goal) <= s.goal_connect):
                 steered[0].add(child)
                 grown.append(self._extend(tree, child, goal))

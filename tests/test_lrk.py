@@ -52,6 +52,20 @@ def _crossing(traj: Trajectory, t_cross: float, shift: float = 0.0) -> MovingObs
     return MovingObstacle(parse_obstacle(raw, "m1", moving=True), 0.0)
 
 
+def _assert_repaired(raw: dict, old: Trajectory, new: Trajectory, kept_until: float,
+                     added: list[dict]) -> None:
+    """``new`` equals ``old`` up to ``kept_until`` (s), is continuous (no jump over
+    0.5 m between samples), keeps clearance from the known and ``added`` obstacles
+    (independent signed distances) and ends in the goal ball."""
+    k = int(np.searchsorted(old.t, kept_until))
+    assert np.array_equal(new.states[:k + 1], old.states[:k + 1])
+    assert np.linalg.norm(np.diff(new.states[:, :3], axis=0), axis=1).max() < 0.5
+    for ob in [*raw["obstacles"], *added]:
+        assert signed_distance(new.states[:, :3], ob).min() >= raw["clearance"] - 1e-6
+    goal = raw["goal"]
+    assert np.linalg.norm(new.states[-1, :3] - goal["position"]) <= goal["radius"]
+
+
 def test_update_off_the_path_is_still_valid(setting: tuple) -> None:
     _, problem, traj = setting
     far = {"id": "far", "type": "sphere", "center": [990.0, 10.0, 50.0], "radius": 5.0}
@@ -80,16 +94,8 @@ def test_static_obstacle_on_the_path_is_avoided_by_method_1(setting: tuple) -> N
     assert result.status is ReplanStatus.REPLANNED
     assert result.method == "local_kinodynamic_planning"
     assert result.version == 2
-    new = result.trajectory
-    ls = int(np.searchsorted(traj.t, result.stats["ls_t"]))
     # unchanged up to LS, continuous in state through the splice
-    assert np.array_equal(new.states[:ls + 1], traj.states[:ls + 1])
-    steps = np.linalg.norm(np.diff(new.states[:, :3], axis=0), axis=1)
-    assert steps.max() < 0.5
-    clearance = raw["clearance"]
-    for ob in [*raw["obstacles"], blocker]:
-        assert signed_distance(new.states[:, :3], ob).min() >= clearance - 1e-6
-    assert np.linalg.norm(new.states[-1, :3] - raw["goal"]["position"]) <= raw["goal"]["radius"]
+    _assert_repaired(raw, traj, result.trajectory, result.stats["ls_t"], [blocker])
 
 
 def test_no_way_through_gives_fallback_with_time_to_conflict(setting: tuple) -> None:
@@ -168,14 +174,7 @@ def test_conflict_sooner_than_reaction_time_uses_reactive_methods(
     assert result.tried[0]["outcome"] == "conflict sooner than the reaction time"
     assert result.status is ReplanStatus.REPLANNED, result.tried
     assert result.method == method
-    new = result.trajectory
-    now = int(np.searchsorted(traj.t, t_now))
-    assert np.array_equal(new.states[:now + 1], traj.states[:now + 1])
-    assert np.linalg.norm(np.diff(new.states[:, :3], axis=0), axis=1).max() < 0.5
-    for ob in [*raw["obstacles"], blocker]:
-        assert signed_distance(new.states[:, :3], ob).min() >= raw["clearance"] - 1e-6
-    goal = raw["goal"]
-    assert np.linalg.norm(new.states[-1, :3] - goal["position"]) <= goal["radius"]
+    _assert_repaired(raw, traj, result.trajectory, t_now, [blocker])
 
 
 def test_method_2_extracts_the_branch_when_the_local_tree_is_cut_short(setting: tuple) -> None:
@@ -190,14 +189,7 @@ def test_method_2_extracts_the_branch_when_the_local_tree_is_cut_short(setting: 
                                "outcome": "local tree did not reach LG (APPROXIMATE)"}
     assert result.status is ReplanStatus.REPLANNED, result.tried
     assert result.method == "local_tree_path_extraction"
-    new = result.trajectory
-    ls = int(np.searchsorted(traj.t, result.stats["ls_t"]))
-    assert np.array_equal(new.states[:ls + 1], traj.states[:ls + 1])
-    assert np.linalg.norm(np.diff(new.states[:, :3], axis=0), axis=1).max() < 0.5
-    for ob in [*raw["obstacles"], blocker]:
-        assert signed_distance(new.states[:, :3], ob).min() >= raw["clearance"] - 1e-6
-    goal = raw["goal"]
-    assert np.linalg.norm(new.states[-1, :3] - goal["position"]) <= goal["radius"]
+    _assert_repaired(raw, traj, result.trajectory, result.stats["ls_t"], [blocker])
 
 
 def test_detour_points_are_free_and_beside_the_conflict(setting: tuple) -> None:
@@ -254,11 +246,7 @@ def test_two_conflicts_in_one_update_are_both_repaired(setting: tuple) -> None:
     assert result.status is ReplanStatus.REPLANNED, result.tried
     assert "remaining_conflict" not in result.stats
     assert [entry["outcome"] for entry in result.tried].count("ok") == 2
-    new = result.trajectory
-    for ob in [*raw["obstacles"], first, second]:
-        assert signed_distance(new.states[:, :3], ob).min() >= raw["clearance"] - 1e-6
-    goal = raw["goal"]
-    assert np.linalg.norm(new.states[-1, :3] - goal["position"]) <= goal["radius"]
+    _assert_repaired(raw, traj, result.trajectory, result.stats["ls_t"], [first, second])
 
 
 def test_the_re_planned_section_is_refined_when_the_budget_allows(setting: tuple) -> None:
@@ -272,14 +260,9 @@ def test_the_re_planned_section_is_refined_when_the_budget_allows(setting: tuple
     assert figures["accepted"], figures
     assert figures["ipopt_status"] == "Solve_Succeeded"
     assert figures["after_s"] < figures["before_s"]
-    new = refined.trajectory
-    ls = int(np.searchsorted(traj.t, refined.stats["ls_t"]))
-    assert np.array_equal(new.states[:ls + 1], traj.states[:ls + 1])
-    assert np.linalg.norm(np.diff(new.states[:, :3], axis=0), axis=1).max() < 0.5
-    for ob in [*raw["obstacles"], blocker]:
-        assert signed_distance(new.states[:, :3], ob).min() >= raw["clearance"] - 1e-6
+    _assert_repaired(raw, traj, refined.trajectory, refined.stats["ls_t"], [blocker])
     # the refined plan arrives sooner than the plain repair of the same conflict
-    assert new.t[-1] < plain.trajectory.t[-1]
+    assert refined.trajectory.t[-1] < plain.trajectory.t[-1]
 
 
 def test_no_budget_left_means_no_refinement_and_says_so(setting: tuple) -> None:
