@@ -124,9 +124,22 @@ def _simulate(args: argparse.Namespace) -> int:
           f" {payload['stats'].get('duration_s', 0):.0f} s flown")
     for r in mission.replans:
         if r["status"] != "STILL_VALID":
-            print(f"  t={r['t']:.0f} s {r['trigger']}: {r['status']} ({r['method']},"
-                  f" {r['latency_ms']:.0f} ms)")
+            print(f"  t={r['t']:.0f} s {r['trigger']}: {r['status']} ({_replan_line(r)})")
     return EXIT_OK if mission.status == "REACHED" else EXIT_NOT_REACHED
+
+
+def _replan_line(r: dict[str, Any]) -> str:
+    """Method, timings and the section refinement's outcome of one re-plan."""
+    line = f"{r['method']}, "
+    if "plan_ms" in r:
+        line += f"plan {r['plan_ms']:.0f} ms, "
+    line += f"call {r['latency_ms']:.0f} ms"
+    refinement = r.get("refinement")
+    if refinement is not None:
+        line += (f"; section refined {refinement['before_s']:.0f} s -> "
+                 f"{refinement['after_s']:.0f} s" if refinement["accepted"]
+                 else f"; section not refined: {refinement['reason']}")
+    return line
 
 
 def _scenario_arguments(command: argparse.ArgumentParser, output: str) -> None:

@@ -277,3 +277,23 @@ def test_no_budget_left_means_no_refinement_and_says_so(setting: tuple) -> None:
     refined, figures = refine_section(problem, too_long, [], None, 0.0,
                                       deadline=time.perf_counter() + 60.0)
     assert refined is None and figures["reason"] == "section too long to refine in a re-plan"
+
+
+def test_a_conflict_beyond_the_repairs_of_one_call_is_reported(setting: tuple) -> None:
+    raw, problem, traj = setting
+    blockers = [_sphere_on_path(traj, t, 8.0, f"b{i}")
+                for i, t in enumerate((220.0, 340.0, 460.0, 580.0))]
+    update = ObstacleUpdate(static=tuple(parse_obstacle(b, b["id"]) for b in blockers))
+    result = Replanner(problem, budget=20.0, refine=False).replan(traj, 1, 100.0, update)
+    assert result.status is ReplanStatus.REPLANNED, result.tried
+    # three conflicts repaired in this call (MAX_REPAIRS), the fourth reported
+    assert [entry["outcome"] for entry in result.tried].count("ok") == 3
+    remaining = result.stats["remaining_conflict"]
+    assert remaining["time_to_conflict_s"] > 0.0
+    fourth = signed_distance(result.trajectory.states[:, :3], blockers[3])
+    k = int(np.searchsorted(result.trajectory.t, remaining["cp1_t"]))
+    # CP1 is the first sample of the first 0.8 m chord that comes within clearance
+    assert fourth[k] < raw["clearance"] + 0.8 and fourth[k:k + 10].min() < raw["clearance"]
+    for ob in [*raw["obstacles"], *blockers[:3]]:
+        assert signed_distance(result.trajectory.states[:, :3], ob).min() >= (
+            raw["clearance"] - 1e-6)
