@@ -33,7 +33,7 @@ REJOIN_AHEAD = 60.0      # m: nearer rejoin points are dropped (two turning radi
 FALLBACK_SPEED = 0.5     # m/s, slow steerage speed of the fallback manoeuvre
 FALLBACK_TIME = 60.0     # s of fallback manoeuvre returned
 EVADE_TIME = 20.0        # s of the reactive methods' evasive edge
-JOIN_TIME = 120.0        # s: longest tracking flight back onto the old plan
+JOIN_TIME = 120.0        # s: longest tracking flight until back on the old plan
 JOIN_POSITION = 0.05     # m: back on the old plan (with JOIN_ANGLE, JOIN_SPEED)
 JOIN_ANGLE = 0.005       # rad
 JOIN_SPEED = 0.01        # m/s, and rad/s for the rates
@@ -119,32 +119,40 @@ class SectionBuilder:
 
     def track_back(self, base: Trajectory, ls: int, section: Trajectory, plan: Trajectory,
                    resume: int, static: list[Obstacle]) -> tuple[Trajectory, int] | None:
-        """From the section's end, fly ``plan`` (from its sample nearest the end, near
-        ``resume``) with the LQR tracker until the state is back on it within the join
-        tolerances, then ``plan`` itself: the spliced plan and the index where it joins;
-        None if it does not converge within ``JOIN_TIME`` or the flown piece is invalid."""
+        """From the section's end, fly the rest of ``plan`` (from its sample nearest the
+        end, near ``resume``) with the LQR tracker: the state comes back onto ``plan``
+        within the join tolerances inside ``JOIN_TIME`` and then stays on it (to about a
+        micrometre), so the whole rest is the tracked flight and the splice has no jump.
+        (Should that flight end outside the goal ball where ``plan`` ends inside, ``plan``
+        itself follows the join instead, a jump within the tolerances.)  Returns the
+        spliced plan and the index where it joins, or None if the state does not come
+        back or the flight to the join is invalid."""
         end = section.states[-1]
         window = np.arange(max(resume - 100, 0), min(resume + 300, len(plan.t) - 1))
         if not len(window):
             return None
         j = int(window[np.argmin(np.linalg.norm(plan.states[window, :3] - end[:3], axis=1))])
-        last = int(np.searchsorted(plan.t, plan.t[j] + JOIN_TIME))
-        reference = Trajectory(plan.t[j:last + 1], plan.states[j:last + 1],
-                               plan.controls[j:last + 1])
-        if len(reference.t) < 2:
+        rest = Trajectory(plan.t[j:], plan.states[j:], plan.controls[j:])
+        if len(rest.t) < 2:
             return None
-        flown, applied = track_reference(self.problem.vehicle, end, section.controls[-1],
-                                         reference)
-        joined = np.nonzero(join_error(flown, reference.states) <= 1.0)[0]
+        flown, applied = track_reference(self.problem.vehicle, end, section.controls[-1], rest)
+        error = join_error(flown, rest.states)
+        joined = np.nonzero((error <= 1.0) & (rest.t - rest.t[0] <= JOIN_TIME))[0]
         if not len(joined):
             return None
         k = max(int(joined[0]), 1)
-        tracked = Trajectory(reference.t[:k + 1], flown[:k + 1],
-                             np.vstack([applied[:k], applied[k - 1:k]]))
-        tail = Trajectory(plan.t[j + k:], plan.states[j + k:], plan.controls[j + k:])
-        if len(tail.t) < 2 or self.checker(static).valid_prefix(tracked.states[:, :3]) <= k:
+        if self.checker(static).valid_prefix(flown[:k + 1, :3]) <= k:
             return None
-        return self.splice(base, ls, [section, tracked, tail]), ls + len(section.t) - 1 + k
+        if self._in_goal(flown[-1]) or not self._in_goal(rest.states[-1]):
+            tracked = Trajectory(rest.t, flown, np.vstack([applied, applied[-1:]]))
+            return self.splice(base, ls, [section, tracked]), ls + len(section.t) - 1 + k
+        head = Trajectory(rest.t[:k + 1], flown[:k + 1], np.vstack([applied[:k], applied[k - 1:k]]))
+        tail = Trajectory(rest.t[k:], rest.states[k:], rest.controls[k:])
+        return self.splice(base, ls, [section, head, tail]), ls + len(section.t) - 1 + k
+
+    def _in_goal(self, state: np.ndarray) -> bool:
+        sc = self.problem.scenario
+        return bool(np.linalg.norm(state[:3] - sc.goal_position) <= sc.goal_radius)
 
     def refly(self, base: Trajectory, ls: int, section: Trajectory, plan: Trajectory,
               resume: int, static: list[Obstacle]) -> Trajectory | str:

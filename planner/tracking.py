@@ -169,9 +169,10 @@ def track_reference(p: VehicleParameters, x0: np.ndarray, u_prev: np.ndarray,
     symbolic, native = _tracking_rollout(p)
     steps = np.diff(reference.t)
     n = len(steps)
-    gains = {h: lqr_gain(p, h).reshape(-1, order="F") for h in np.unique(np.round(steps, 2))}
+    rounded, which = np.unique(np.round(steps, 2), return_inverse=True)
+    gains = np.array([lqr_gain(p, float(h)).reshape(-1, order="F") for h in rounded])
     block = np.hstack([reference.controls[:n], reference.states[:n], steps[:, None],
-                       np.array([gains[h] for h in np.round(steps, 2)])])
+                       gains[which]])
     chunks = -(-n // TRACK_CHUNK)
     block = np.vstack([block, np.repeat(block[-1:], chunks * TRACK_CHUNK - n, axis=0)])
     carry = np.concatenate([x0, u_prev])

@@ -9,6 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from dynamics.parameters import VehicleParameters
+from dynamics.reference_numpy import rk4_step
 from planner.conflict import detour_points, find_conflict
 from planner.lrk import ObstacleUpdate, Replanner, ReplanStatus
 from planner.moving import MovingObstacle, first_conflict
@@ -23,6 +25,7 @@ from planner.tracking import FineStepper, lqr_gain, path_frame_error, track_refe
 from planner.validity import ValidityChecker
 from tests.trajectory_check import signed_distance
 
+problem_vehicle = VehicleParameters.default()
 SCENARIO = Path(__file__).resolve().parent.parent / "examples" / "scenarios" / "unknown-static.json"
 
 
@@ -54,12 +57,20 @@ def _crossing(traj: Trajectory, t_cross: float, shift: float = 0.0) -> MovingObs
 
 def _assert_repaired(raw: dict, old: Trajectory, new: Trajectory, kept_until: float,
                      added: list[dict]) -> None:
-    """``new`` equals ``old`` up to ``kept_until`` (s), is continuous (no jump over
-    0.5 m between samples), keeps clearance from the known and ``added`` obstacles
-    (independent signed distances) and ends in the goal ball."""
+    """``new`` equals ``old`` up to ``kept_until`` (s); from there each sample follows
+    the model from the previous one under its held control (independent numpy RK4: no
+    jump at LS, LG or where it joins the old plan; every step of the first 2,000
+    after ``kept_until``, which cover the new section and its join, and every 10th
+    after); it keeps clearance from the known and ``added`` obstacles (independent
+    signed distances) and ends in the goal ball."""
     k = int(np.searchsorted(old.t, kept_until))
     assert np.array_equal(new.states[:k + 1], old.states[:k + 1])
-    assert np.linalg.norm(np.diff(new.states[:, :3], axis=0), axis=1).max() < 0.5
+    steps = [*range(k, min(k + 2000, len(new.t) - 1)), *range(k + 2000, len(new.t) - 1, 10)]
+    for i in steps:
+        x, h = new.states[i], float(new.t[i + 1] - new.t[i])
+        for _ in range(2):
+            x = rk4_step(x, new.controls[i], h / 2, problem_vehicle)
+        assert np.abs(x[:3] - new.states[i + 1, :3]).max() < 1e-3, (i, new.t[i])
     for ob in [*raw["obstacles"], *added]:
         assert signed_distance(new.states[:, :3], ob).min() >= raw["clearance"] - 1e-6
     goal = raw["goal"]
