@@ -18,6 +18,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from planner.moving import GROWTH, MovingObstacle
 from planner.scenario import Obstacle
 
 
@@ -55,23 +56,30 @@ def closest_points(points: np.ndarray, ob: Obstacle) -> np.ndarray:
 
 
 def half_spaces(points: np.ndarray, obstacles: Sequence[Obstacle], clearance: float,
-                slots: int, reach: float) -> tuple[np.ndarray, np.ndarray]:
-    """The ``slots`` nearest obstacles (within ``reach`` m) of each node as half-spaces.
+                slots: int, reach: float, shifts: np.ndarray | None = None
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The ``slots`` nearest obstacles (within ``reach`` m) of each point as half-spaces.
+
+    ``shifts`` (N, M, 3), optional: obstacle m stands displaced by ``shifts[k, m]`` (m)
+    when seen from point k (a moving obstacle at that point's time).
 
     Returns
     -------
     normals : (N, slots, 3); a zero normal marks an unused slot.
-    offsets : (N, slots); node k must satisfy ``normals[k, s] . p_k >= offsets[k, s]``
+    offsets : (N, slots); point k must satisfy ``normals[k, s] . p_k >= offsets[k, s]``
         (an unused slot has offset -1, always satisfied).
+    chosen : (N, slots) index of the obstacle of each slot, -1 when unused.
     """
     n = len(points)
     normals = np.zeros((n, slots, 3))
     offsets = -np.ones((n, slots))
+    chosen = -np.ones((n, slots), dtype=int)
     if not obstacles:
-        return normals, offsets
+        return normals, offsets, chosen
     candidates = []
-    for ob in obstacles:
-        surface = closest_points(points, ob)
+    for m, ob in enumerate(obstacles):
+        shift = np.zeros((n, 3)) if shifts is None else shifts[:, m]
+        surface = closest_points(points - shift, ob) + shift
         gap = points - surface
         distance = np.linalg.norm(gap, axis=1)
         unit = gap / np.maximum(distance, 1e-9)[:, None]
@@ -85,18 +93,53 @@ def half_spaces(points: np.ndarray, obstacles: Sequence[Obstacle], clearance: fl
             _, unit, surface = candidates[m]
             normals[k, s] = unit[k]
             offsets[k, s] = float(unit[k] @ surface[k]) + clearance
-    return normals, offsets
+            chosen[k, s] = m
+    return normals, offsets, chosen
 
 
 def interval_half_spaces(nodes: np.ndarray, obstacles: Sequence[Obstacle], clearance: float,
-                         slots: int, reach: float) -> tuple[np.ndarray, np.ndarray]:
+                         slots: int, reach: float, moving: Sequence[MovingObstacle] = (),
+                         t0: float = 0.0, T0: float = 1.0
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Half-spaces per node (N+1, 2 * slots): those of the interval before the node and
-    those of the interval after it, each taken at its warm-start chord midpoint."""
+    those of the interval after it, each taken at its warm-start chord midpoint.
+
+    Moving obstacles (optional) are taken where they are predicted at the midpoint's
+    warm-start time (``t0 + (i + 1/2) T0 / N`` s for interval i), grown by the
+    prediction's uncertainty at that time (:data:`planner.moving.GROWTH`); their plane then moves
+    with them: at node k, reached at ``t0 + k T / N`` for the final time ``T``, it must
+    hold ``normal . p_k - drift_k T >= offset_k`` with ``drift_k = (normal . v) k / N``
+    (zero for static obstacles), linear in the node and in ``T``.
+
+    Returns normals (N+1, 2 slots, 3), offsets (N+1, 2 slots), drifts (N+1, 2 slots).
+    """
     mid = 0.5 * (nodes[:-1] + nodes[1:])
-    normals, offsets = half_spaces(mid, obstacles, clearance, slots, reach)
-    n = len(nodes)
-    node_normals = np.zeros((n, 2 * slots, 3))
-    node_offsets = -np.ones((n, 2 * slots))
-    node_normals[1:, :slots], node_offsets[1:, :slots] = normals, offsets
-    node_normals[:-1, slots:], node_offsets[:-1, slots:] = normals, offsets
-    return node_normals, node_offsets
+    n = len(mid)
+    t_mid = t0 + (np.arange(n) + 0.5) * T0 / n
+    every = [*obstacles, *(mo.obstacle for mo in moving)]
+    velocity = np.zeros((len(every), 3))
+    shifts = None
+    if moving:
+        velocity[len(obstacles):] = [mo.obstacle.velocity for mo in moving]
+        stamps = np.zeros(len(every))
+        stamps[len(obstacles):] = [mo.stamp for mo in moving]
+        shifts = (t_mid[:, None] - stamps[None, :])[:, :, None] * velocity[None, :, :]
+        shifts[:, :len(obstacles)] = 0.0
+    normals, offsets, chosen = half_spaces(mid, every, clearance, slots, reach, shifts)
+    rate = np.einsum("isd,isd->is", normals, velocity[np.maximum(chosen, 0)])
+    rate[chosen < 0] = 0.0                      # (normal . v) per interval slot
+    if moving:   # the prediction's uncertainty growth at the midpoint's time
+        pad = np.zeros((n, len(every)))
+        pad[:, len(obstacles):] = GROWTH * np.abs(t_mid[:, None] - stamps[None, len(obstacles):])
+        offsets += np.where(chosen >= 0, np.take_along_axis(pad, np.maximum(chosen, 0), 1), 0.0)
+    node_normals = np.zeros((n + 1, 2 * slots, 3))
+    node_offsets = -np.ones((n + 1, 2 * slots))
+    node_drifts = np.zeros((n + 1, 2 * slots))
+    k = np.arange(n + 1)[:, None]
+    # the plane at node time t_k: offset_mid + rate (t_k - t_mid), t_k = t0 + k T / N
+    constant = offsets + rate * (t0 - t_mid)[:, None]
+    node_normals[1:, :slots], node_normals[:-1, slots:] = normals, normals
+    node_offsets[1:, :slots], node_offsets[:-1, slots:] = constant, constant
+    node_drifts[1:, :slots] = rate * k[1:] / n
+    node_drifts[:-1, slots:] = rate * k[:-1] / n
+    return node_normals, node_offsets, node_drifts

@@ -213,7 +213,7 @@ class Replanner:
             outcome = self._finish(tree.trajectory, float(base.t[ls]), call,
                                    lambda section: self.sections.rejoin(
                                        base, ls, section, plan, c.lg, c.static, c.moving),
-                                   c.static)
+                                   c.static, c.moving)
             outcomes.append((names[0], outcome))
             if isinstance(outcome, Trajectory):
                 return outcomes
@@ -225,15 +225,17 @@ class Replanner:
         lg2 = local_goal(plan, c.lg, self.sections.checker(c.static))
         outcomes.append((names[1], self._finish(
             tree.trajectory, float(base.t[ls]), call, lambda section: self.sections.rejoin(
-                base, ls, section, plan, lg2, c.static, c.moving), c.static)))
+                base, ls, section, plan, lg2, c.static, c.moving), c.static, c.moving)))
         return outcomes
 
     def _finish(self, section: Trajectory, t0: float, call: _Call,
                 join: Callable[[Trajectory], Outcome], static: list[Obstacle],
-                goal: np.ndarray | None = None, goal_radius: float = 0.0) -> Outcome:
+                moving: Sequence[MovingObstacle], goal: np.ndarray | None = None,
+                goal_radius: float = 0.0) -> Outcome:
         """The plan ``join`` makes with ``section`` (starting at ``t0`` s); when it is one
         and the budget allows, the plan with the section refined by NPO instead, if that
-        one also joins (in space-time: the OCP itself sees only the static obstacles).
+        one also joins (checked in space-time: the OCP keeps clear of the moving
+        obstacles at its nodes only).
         Reports ``plan_ms`` and the new section's time span ``section_t``."""
         plain = join(section)
         if isinstance(plain, str):
@@ -243,7 +245,7 @@ class Replanner:
         if not self.refine:
             return plain
         refined, figures = refine_section(self.problem, section, static, goal, goal_radius,
-                                          call.deadline)
+                                          call.deadline, moving, t0)
         call.report["refinement"] = figures
         if refined is None:
             return plain
@@ -267,7 +269,7 @@ class Replanner:
             return f"local tree did not reach the goal ({tree.status.value})"
         return self._finish(tree.trajectory, float(plan.t[ls]), call,
                             lambda section: self._joined_at_goal(plan, ls, section, moving),
-                            static, sc.goal_position, sc.goal_radius)
+                            static, moving, sc.goal_position, sc.goal_radius)
 
     def _joined_at_goal(self, plan: Trajectory, ls: int, section: Trajectory,
                         moving: Sequence[MovingObstacle]) -> Outcome:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -21,6 +22,7 @@ from dynamics.maneuvers import euler_rates
 from dynamics.simulator import ClosedLoopSimulator
 from planner.corridor import interval_half_spaces
 from planner.follow import WaypointFollower
+from planner.moving import MovingObstacle
 from planner.ocp import OCPShape, ocp_for
 from planner.problem import PlanningProblem
 from planner.prune import PrunedPath, Pruner
@@ -127,20 +129,23 @@ def certify(problem: PlanningProblem, flight: TrackedFlight) -> tuple[str | None
 
 
 def refine(problem: PlanningProblem, warm: Trajectory, u_start: np.ndarray,
-           wall_time: float, nodes: int | None = None
+           wall_time: float, nodes: int | None = None,
+           moving: Sequence[MovingObstacle] = (), t0: float = 0.0
            ) -> tuple[Trajectory | None, dict[str, Any]]:
     """Multiple-shooting refinement of ``warm``; (trajectory, figures) or (None, reason).
-    ``nodes``: shooting intervals (default: one per ``NODE_SPACING`` s, 10 to 600)."""
+    ``nodes``: shooting intervals (default: one per ``NODE_SPACING`` s, 10 to 600);
+    ``moving``: obstacles kept clear of at the nodes' times, the start being at ``t0`` s
+    (the certificate checks the static obstacles; moving ones are the caller's check)."""
     X0, U0, T0, n = _warm_start(warm, nodes)
     shape = OCPShape(problem.vehicle, n, 2 * SLOTS, SUBSTEPS)
     built = time.perf_counter()
     ocp = ocp_for(shape)
     build_time = time.perf_counter() - built
     sc = problem.scenario
-    normals, offsets = interval_half_spaces(X0[:, :3], sc.obstacles,
-                                            sc.clearance + CLEARANCE_MARGIN, SLOTS, REACH)
+    normals, offsets, drifts = interval_half_spaces(
+        X0[:, :3], sc.obstacles, sc.clearance + CLEARANCE_MARGIN, SLOTS, REACH, moving, t0, T0)
     solution = ocp.solve(problem.start_state, u_start, problem.goal, problem.goal_radius,
-                         sc.bounds_min, sc.bounds_max, normals, offsets, X0, U0, T0,
+                         sc.bounds_min, sc.bounds_max, normals, offsets, drifts, X0, U0, T0,
                          max(wall_time, 0.1), TRUST)
     stats: dict[str, Any] = {"ipopt_status": solution.status,
                              "ipopt_iterations": solution.iterations, "nodes": n,

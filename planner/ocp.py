@@ -9,7 +9,8 @@
                 |theta_k| <= pitch_cmd_max - 0.5 deg,  |theta_dot_k|, |psi_dot_k| <= 0.95 * 3 deg/s
                 (margins: the limits must also hold between the nodes)
                 bounds_min + m <= p_k <= bounds_max - m
-                n_ks . p_k >= b_ks                        (planner.corridor half-spaces)
+                n_ks . p_k - d_ks T >= b_ks               (planner.corridor half-spaces;
+                                                           d_ks != 0: a moving obstacle's)
                 |p_N - goal|^2 <= (goal_radius - m)^2
 
 The solver is built once per problem shape (vehicle, N, half-space slots)
@@ -109,6 +110,7 @@ class MultipleShootingOCP:
         goal, goal_r = ca.MX.sym("goal", 3), ca.MX.sym("goal_r")
         normals = ca.MX.sym("normals", 3 * slots, n + 1)
         offsets = ca.MX.sym("offsets", slots, n + 1)
+        drifts = ca.MX.sym("drifts", slots, n + 1)
         h = T / n
         xs, us, hs = ca.SX.sym("x", NX), ca.SX.sym("u", NU), ca.SX.sym("h")
         interval = ca.Function("interval", [xs, us, hs],
@@ -121,7 +123,7 @@ class MultipleShootingOCP:
         dfins = fins[:, 1:] - fins[:, :-1]
         rate_cap = p.fin_rate_max * h
         clear = ca.vertcat(*[ca.sum1(normals[3 * s:3 * s + 3, :] * X[0:3, :]) - offsets[s, :]
-                             for s in range(slots)])
+                             - drifts[s, :] * T for s in range(slots)])
         end_gap = X[0:3, -1] - goal
         g = [X[:, 0] - x_start, ca.vec(gaps), ca.vec(dfins - rate_cap), ca.vec(-dfins - rate_cap),
              ca.vec(theta_rate), ca.vec(psi_rate), ca.vec(clear),
@@ -129,7 +131,8 @@ class MultipleShootingOCP:
         scale = p.fin_max**2
         objective = T + W_RATE * ca.sumsqr(dfins) / scale + W_FIN * ca.sumsqr(U[:2, :]) / scale
         w = ca.vertcat(ca.vec(X), ca.vec(U), T)
-        params = ca.vertcat(x_start, u_start, goal, goal_r, ca.vec(normals), ca.vec(offsets))
+        params = ca.vertcat(x_start, u_start, goal, goal_r, ca.vec(normals), ca.vec(offsets),
+                            ca.vec(drifts))
         self._layout = (NX * (n + 1), NU * n)
         self._g_sizes = [int(e.numel()) for e in g]
         self._deadline = _Deadline(w.numel(), sum(self._g_sizes), params.numel())
@@ -174,14 +177,15 @@ class MultipleShootingOCP:
 
     def solve(self, x_start: np.ndarray, u_start: np.ndarray, goal: np.ndarray,
               goal_radius: float, bounds_min: np.ndarray, bounds_max: np.ndarray,
-              normals: np.ndarray, offsets: np.ndarray, X0: np.ndarray, U0: np.ndarray,
-              T0: float, wall_time: float, trust: float) -> OCPSolution:
+              normals: np.ndarray, offsets: np.ndarray, drifts: np.ndarray, X0: np.ndarray,
+              U0: np.ndarray, T0: float, wall_time: float, trust: float) -> OCPSolution:
         """Solve from the warm start ``(X0 (N+1, 12), U0 (N, 3), T0)`` within ``wall_time`` s;
-        node positions stay within ``trust`` m (per axis) of the warm start."""
+        node positions stay within ``trust`` m (per axis) of the warm start.  Half-space
+        ``s`` of node ``k``: ``normals[k, s] . p_k - drifts[k, s] T >= offsets[k, s]``."""
         n, slots = self.shape.nodes, self.shape.slots
         params = np.concatenate([x_start, u_start, goal, [goal_radius],
                                  normals.reshape(n + 1, 3 * slots).T.ravel(order="F"),
-                                 offsets.T.ravel(order="F")])
+                                 offsets.T.ravel(order="F"), drifts.T.ravel(order="F")])
         w0 = np.concatenate([X0.T.ravel(order="F"), U0.T.ravel(order="F"), [T0]])
         lbw, ubw, lbg, ubg = self._bounds(bounds_min, bounds_max, T0, X0[:, :3], trust)
         w0 = np.clip(w0, lbw, ubw)

@@ -7,19 +7,23 @@ positions, the goal a ball of ``SECTION_GOAL_RADIUS`` around the section's
 end (or the mission's goal ball), the obstacles the known static ones.
 Its node count is one of ``SECTION_NODES`` so that the few solvers a
 re-planner needs are built once (:func:`prepare`) rather than per call.
-The refined section is certified like a whole plan; moving obstacles are
-checked afterwards, in space-time, on the spliced plan.
+Moving obstacles enter the OCP as half-spaces that move with them
+(:func:`planner.corridor.interval_half_spaces`); the refined section is
+certified like a whole plan against the static ones, and the spliced plan is
+checked afterwards, in space-time, against the moving ones.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import time
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
 from dynamics.parameters import VehicleParameters
+from planner.moving import MovingObstacle
 from planner.npo import NODE_SPACING, SLOTS, SUBSTEPS, refine
 from planner.ocp import OCPShape, ocp_for
 from planner.problem import PlanningProblem
@@ -48,12 +52,13 @@ def section_nodes(duration: float) -> int | None:
 
 
 def refine_section(problem: PlanningProblem, section: Trajectory, static: list[Obstacle],
-                   goal: np.ndarray | None, goal_radius: float, deadline: float
+                   goal: np.ndarray | None, goal_radius: float, deadline: float,
+                   moving: Sequence[MovingObstacle] = (), t0: float = 0.0
                    ) -> tuple[Trajectory | None, dict[str, Any]]:
-    """Refine ``section`` (its first state is LS) towards ``goal`` (default: a ball of
-    ``SECTION_GOAL_RADIUS`` around its end) within the wall-clock ``deadline``
-    (``time.perf_counter()`` s).  (refined trajectory, figures) or (None, figures with
-    the reason)."""
+    """Refine ``section`` (its first state is LS, at ``t0`` s) towards ``goal`` (default: a
+    ball of ``SECTION_GOAL_RADIUS`` around its end) within the wall-clock ``deadline``
+    (``time.perf_counter()`` s), clear of ``static`` and, at the nodes' times, of
+    ``moving``.  (refined trajectory, figures) or (None, figures with the reason)."""
     figures: dict[str, Any] = {"before_s": round(section.duration, 2)}
     left = deadline - time.perf_counter()
     if left < REFINE_MIN:
@@ -72,7 +77,7 @@ def refine_section(problem: PlanningProblem, section: Trajectory, static: list[O
         problem.vehicle, section.states[0].copy(),
         ValidityChecker(static, sc.clearance, sc.bounds_min, sc.bounds_max))
     warm = Trajectory(section.t - section.t[0], section.states, section.controls)
-    refined, stats = refine(local, warm, section.controls[0], left, nodes)
+    refined, stats = refine(local, warm, section.controls[0], left, nodes, moving, t0)
     figures.update(accepted=refined is not None, nodes=nodes, ipopt_status=stats["ipopt_status"],
                    solve_ms=round(1e3 * stats["solve_time_s"], 1))
     if refined is None:
