@@ -1,6 +1,7 @@
 """LRK: re-plan latency by method and trigger, refinement, and missions flown without collision.
 
-Run: ``.venv/bin/python -m bench.lrk`` (``--seeds 10``, ``--budget 2``).  Flies the
+Run: ``.venv/bin/python -m bench.lrk`` (``--seeds 10``, ``--budget 2``, ``--repeat 1``:
+the whole set flown that many times, figures over all runs plus each run's p95).  Flies the
 ``unknown-static`` (refined initial plans) and ``dynamic`` (unrefined initial
 plans, at the cruise speed the moving obstacles are timed for) missions with
 re-planning in process; prints, per method and per trigger kind, the time
@@ -82,37 +83,47 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--budget", type=float, default=2.0, help="re-plan budget (s)")
+    parser.add_argument("--repeat", type=int, default=1, help="runs of the whole set")
     args = parser.parse_args()
     plan_ms: dict[str, list[float]] = defaultdict(list)
     call_ms: dict[str, list[float]] = defaultdict(list)
     by_trigger: dict[str, list[float]] = defaultdict(list)
     outcomes: dict[str, int] = defaultdict(int)
     refinements: list[dict[str, Any]] = []
-    for name, refine in (("unknown-static", True), ("dynamic", False)):
-        problem = _load(name)
-        reached = safe = 0
-        for seed in range(args.seeds):
-            planner = InProcessPlanner(problem, replan_budget=args.budget, refine=refine)
-            mission = fly_mission(problem, planner, seed)
-            ok = mission.status == "REACHED"
-            clear = ok and collision_free(problem, mission)
-            reached += ok
-            safe += clear
-            for r in mission.replans:
-                method = r["method"] or "check only (STILL_VALID)"
-                call_ms[method].append(r["latency_ms"])
-                if "plan_ms" in r:
-                    plan_ms[method].append(r["plan_ms"])
-                by_trigger[_kind(r["trigger"])].append(r["latency_ms"])
-                outcomes[f"{method}: {r['status']}"] += 1
-                if "refinement" in r:
-                    refinements.append(r["refinement"])
-            print(f"{name:15} seed {seed}: {mission.status:11} collision-free {clear},"
-                  f" {len(mission.replans)} re-plan calls"
-                  + (f" ({mission.stats['reason']})" if "reason" in mission.stats else ""),
-                  flush=True)
-        print(f"{name}: {safe}/{args.seeds} missions reached the goal collision-free"
-              f" ({reached} reached)\n")
+    per_run: list[float] = []
+    for run in range(args.repeat):
+        first = len(plan_ms["local_kinodynamic_planning"])
+        for name, refine in (("unknown-static", True), ("dynamic", False)):
+            problem = _load(name)
+            reached = safe = 0
+            for seed in range(args.seeds):
+                planner = InProcessPlanner(problem, replan_budget=args.budget, refine=refine)
+                mission = fly_mission(problem, planner, seed)
+                ok = mission.status == "REACHED"
+                clear = ok and collision_free(problem, mission)
+                reached += ok
+                safe += clear
+                for r in mission.replans:
+                    method = r["method"] or "check only (STILL_VALID)"
+                    call_ms[method].append(r["latency_ms"])
+                    if "plan_ms" in r:
+                        plan_ms[method].append(r["plan_ms"])
+                    by_trigger[_kind(r["trigger"])].append(r["latency_ms"])
+                    outcomes[f"{method}: {r['status']}"] += 1
+                    if "refinement" in r:
+                        refinements.append(r["refinement"])
+                print(f"run {run} {name:15} seed {seed}: {mission.status:11} collision-free"
+                      f" {clear}, {len(mission.replans)} re-plan calls"
+                      + (f" ({mission.stats['reason']})" if "reason" in mission.stats else ""),
+                      flush=True)
+            print(f"run {run} {name}: {safe}/{args.seeds} missions reached the goal"
+                  f" collision-free ({reached} reached)\n")
+        this_run = plan_ms["local_kinodynamic_planning"][first:]
+        if this_run:
+            per_run.append(float(np.percentile(this_run, 95)))
+    if per_run:
+        print("method 1, time to a safe repaired plan, p95 of each run (ms): "
+              + ", ".join(f"{v:.1f}" for v in per_run) + "\n")
     _table("time to a safe repaired plan, ms", plan_ms)
     _table("whole call (with section refinement), ms", call_ms)
     _table("whole call by trigger, ms", by_trigger)

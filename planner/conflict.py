@@ -22,6 +22,7 @@ from planner.validity import ValidityChecker
 
 LG_OFFSET = 40.0      # m along the plan beyond CP2
 CLEAR_RUN = 50        # valid samples (5 s at 0.1 s) that end a static conflict
+PROBE_STRIDE = 5      # samples between the probes that look for that end
 DETOUR_STEP = 4.0     # m between probes when stepping away from the conflict
 DETOUR_REACH = 100.0  # m, farthest probe
 DETOUR_MARGIN = 8.0   # m beyond the first free probe (room for the vehicle)
@@ -34,22 +35,21 @@ def arc_length(positions: np.ndarray) -> np.ndarray:
 
 
 def _static_conflict(positions: np.ndarray, checker: ValidityChecker) -> tuple[int, int] | None:
+    """(first, last) invalid sample of the first static conflict; the end is found by
+    probing every ``PROBE_STRIDE``-th sample until ``CLEAR_RUN`` samples are clear."""
     prefix = checker.valid_prefix(positions)
     if prefix >= len(positions):
         return None
-    first = last = prefix
-    clear_run = 0
-    begin = max(prefix - 1, 0)
-    for i in range(begin, len(positions)):
+    first = last = max(prefix - 1, 0)
+    clear = 0
+    for i in range(first + PROBE_STRIDE, len(positions), PROBE_STRIDE):
         if checker.point_valid(positions[i]):
-            clear_run += 1
-            if clear_run >= CLEAR_RUN:
+            clear += PROBE_STRIDE
+            if clear >= CLEAR_RUN:
                 break
         else:
-            if clear_run or i == begin:
-                first = min(first, i)
-            last, clear_run = i, 0
-    return first, last
+            last, clear = i, 0
+    return first, min(last + PROBE_STRIDE - 1, len(positions) - 1)
 
 
 def find_conflict(plan: Trajectory, t_now: float, checker: ValidityChecker,
@@ -82,12 +82,12 @@ def local_goal(plan: Trajectory, cp2: int, checker: ValidityChecker,
     return len(plan.t) - 1
 
 
-def _free(points: np.ndarray, t: float, checker: ValidityChecker,
-          moving: Sequence[MovingObstacle]) -> np.ndarray:
-    ok = np.array([checker.point_valid(p) for p in points])
-    for ob in moving:
-        ok &= space_time_gaps(np.full(len(points), t), points, ob) > checker.clearance
-    return ok
+def _free(point: np.ndarray, t: float, checker: ValidityChecker,
+          moving: Sequence[MovingObstacle]) -> bool:
+    """``point`` is valid, and clear of every moving obstacle predicted at ``t`` s."""
+    return checker.point_valid(point) and all(
+        space_time_gaps(np.array([t]), point[None, :], ob)[0] > checker.clearance
+        for ob in moving)
 
 
 def detour_points(plan: Trajectory, cp1: int, cp2: int, checker: ValidityChecker,
@@ -102,14 +102,13 @@ def detour_points(plan: Trajectory, cp1: int, cp2: int, checker: ValidityChecker
     offsets = np.arange(DETOUR_STEP, DETOUR_REACH + DETOUR_STEP, DETOUR_STEP)
     found = []
     for k in sorted({cp1, (cp1 + cp2) // 2, cp2}):
-        x = plan.states[k]
+        x, t = plan.states[k], float(plan.t[k])
         side = np.array([-np.sin(x[PSI]), np.cos(x[PSI]), 0.0])
         for ray in (side, -side, np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.0, -1.0])):
-            probes = x[:3] + np.outer(offsets, ray)
-            free = np.nonzero(_free(probes, float(plan.t[k]), checker, moving))[0]
-            if not len(free):
-                continue
-            point = x[:3] + (offsets[free[0]] + DETOUR_MARGIN) * ray
-            if _free(point[None, :], float(plan.t[k]), checker, moving)[0]:
-                found.append(point)
+            for offset in offsets:
+                if _free(x[:3] + offset * ray, t, checker, moving):
+                    point = x[:3] + (offset + DETOUR_MARGIN) * ray
+                    if _free(point, t, checker, moving):
+                        found.append(point)
+                    break
     return np.array(found).reshape(-1, 3)

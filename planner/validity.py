@@ -92,6 +92,8 @@ class ValidityChecker:
         self._manager.registerObjects(self._objects)
         self._manager.setup()
         self._radius = self.clearance
+        self._box = (tuple(self.bounds_min.tolist()), tuple(self.bounds_max.tolist()))
+        self._probe = fcl.Sphere(max(self.clearance, 1e-9))   # shared by point queries
 
     def in_bounds(self, positions: np.ndarray) -> np.ndarray:
         """Boolean per position (N, 3): inside the bounds box."""
@@ -123,9 +125,12 @@ class ValidityChecker:
 
     def point_valid(self, point: np.ndarray) -> bool:
         """Inside the bounds and farther than ``clearance`` from every obstacle."""
-        return bool(self.in_bounds(point)[0]) and not self._touches(
-            fcl.CollisionObject(fcl.Sphere(max(self.clearance, 1e-9)),
-                                fcl.Transform(np.asarray(point, float))))
+        x, y, z = (float(v) for v in point[:3])
+        (x0, y0, z0), (x1, y1, z1) = self._box
+        if not (x0 <= x <= x1 and y0 <= y <= y1 and z0 <= z <= z1):
+            return False
+        return not self._touches(fcl.CollisionObject(self._probe,
+                                                     fcl.Transform(np.array([x, y, z]))))
 
     def _touches(self, probe: fcl.CollisionObject) -> bool:
         if not self._objects:
