@@ -9,7 +9,10 @@ would need towards the sample, over the ``neighbours`` nearest vertices of
 the grid index.  Given ``hints`` (points a path likely passes, e.g. LRK's
 detour points beside a conflict), a share ``hint_bias`` of the samples is
 drawn around them (normal, ``hint_spread`` m); without hints the sample
-sequence is the plain one.
+sequence is the plain one.  Steering is deterministic, so a vertex once
+steered at a goal target is not steered at it again; with ``goal_connect``
+> 0 (LRK's local trees) a new vertex that near the goal also steers
+straight at it.
 """
 
 from __future__ import annotations
@@ -41,7 +44,7 @@ class RKPSettings:
     goal_bias: float = 0.1          # probability of sampling the goal centre
     heading_weight: float = 10.0    # m of metric per rad of turn towards the sample
     neighbours: int = 8             # candidates ranked by the full metric
-    hint_bias: float = 0.3          # probability of sampling near a hint (when given)
+    hint_bias: float = 0.15         # probability of sampling near a hint (when given)
     hint_spread: float = 5.0        # m, standard deviation of a hint sample
     goal_connect: float = 0.0       # m: a new vertex this near the goal also steers to it
 
