@@ -19,10 +19,9 @@ import time
 from collections.abc import Callable
 
 import numpy as np
-
-from dynamics import reference_numpy
-from dynamics.maneuvers import cruise_state
-from dynamics.simulator import ClosedLoopSimulator
+from rksp.dynamics import reference_numpy
+from rksp.dynamics.maneuvers import cruise_state
+from rksp.dynamics.simulator import ClosedLoopSimulator
 
 
 def _rate(work: Callable[[], int], seconds: float) -> float:

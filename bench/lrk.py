@@ -22,12 +22,12 @@ from collections import defaultdict
 from typing import Any
 
 import numpy as np
+from rksp.mission.flight import InProcessPlanner, MissionResult, fly_mission
+from rksp.planner.core.moving import MovingObstacle, space_time_gaps
+from rksp.planner.core.problem import PlanningProblem
+from rksp.planner.core.validity import ValidityChecker
 
 from bench.rkp import _load
-from planner.mission import InProcessPlanner, MissionResult, fly_mission
-from planner.moving import MovingObstacle, space_time_gaps
-from planner.problem import PlanningProblem
-from planner.validity import ValidityChecker
 
 
 def collision_free(problem: PlanningProblem, mission: MissionResult) -> bool:

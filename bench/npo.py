@@ -14,11 +14,11 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
+from rksp.dynamics.simulator import ClosedLoopSimulator
+from rksp.planner.pipeline import plan
+from rksp.planner.rkp.planner import RKPSettings
 
 from bench.rkp import _load
-from dynamics.simulator import ClosedLoopSimulator
-from planner.pipeline import plan
-from planner.rkp import RKPSettings
 
 STATIC = ("open-water", "narrow-passage", "maze-like", "unknown-static")
 

@@ -13,23 +13,20 @@ median time to first path on maze-like < 5 s; fewer vertices than Table 2.
 from __future__ import annotations
 
 import argparse
-import json
-from pathlib import Path
 
 import numpy as np
+from rksp.dynamics.simulator import ClosedLoopSimulator
+from rksp.planner.core.problem import PlanningProblem, build_problem
+from rksp.planner.core.scenario import builtin_scenario
+from rksp.planner.rkp.planner import RKPlanner, RKPSettings
 
-from dynamics.simulator import ClosedLoopSimulator
-from planner.problem import PlanningProblem, build_problem
-from planner.rkp import RKPlanner, RKPSettings
-
-SCENARIOS = Path(__file__).resolve().parent.parent / "examples" / "scenarios"
 #: offspring vertices reported in Table 2 of the seed paper (scenario 1-3)
 TABLE2_VERTICES = {"maze-like": 8849, "narrow-passage": 6325, "unknown-static": 1257,
                    "dynamic": 2131}
 
 
 def _load(name: str) -> PlanningProblem:
-    problem = build_problem(json.loads((SCENARIOS / f"{name}.json").read_text()))
+    problem = build_problem(builtin_scenario(name))
     if not isinstance(problem, PlanningProblem):
         raise SystemExit(f"{name}: {problem.message}")
     return problem

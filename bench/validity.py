@@ -11,9 +11,8 @@ from __future__ import annotations
 import time
 
 import numpy as np
-
-from planner.scenario import parse_obstacle
-from planner.validity import ValidityChecker
+from rksp.planner.core.scenario import parse_obstacle
+from rksp.planner.core.validity import ValidityChecker
 
 
 def edge_check_time(n_obstacles: int, rng: np.random.Generator, repeats: int = 400) -> float:

@@ -3,7 +3,7 @@
 Depends on nothing else in rksp; ``planner`` and ``service`` build on it.
 """
 
-from dynamics.parameters import ParameterError, VehicleParameters
-from dynamics.simulator import ClosedLoopSimulator, Rollout
+from rksp.dynamics.parameters import ParameterError, VehicleParameters
+from rksp.dynamics.simulator import ClosedLoopSimulator, Rollout
 
 __all__ = ["ClosedLoopSimulator", "ParameterError", "Rollout", "VehicleParameters"]

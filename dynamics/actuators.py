@@ -12,9 +12,8 @@ from __future__ import annotations
 import math
 
 import casadi as ca
-
-from dynamics.parameters import VehicleParameters
-from dynamics.state import Expr
+from rksp.dynamics.parameters import VehicleParameters
+from rksp.dynamics.state import Expr
 
 
 def _clip(value: Expr, low: float | Expr, high: float | Expr) -> Expr:

@@ -23,9 +23,8 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
-
-from dynamics.parameters import VehicleParameters
-from dynamics.state import Expr
+from rksp.dynamics.parameters import VehicleParameters
+from rksp.dynamics.state import Expr
 
 #: integrator states of the autopilot: yaw-rate, pitch-rate, depth and speed errors
 N_INTEGRATORS = 4

@@ -9,10 +9,9 @@ path is followed through waypoints (NPO pruning, mission simulation).
 from __future__ import annotations
 
 import casadi as ca
-
-from dynamics.autopilot import wrap_angle
-from dynamics.parameters import VehicleParameters
-from dynamics.state import PSI, Expr
+from rksp.dynamics.autopilot import wrap_angle
+from rksp.dynamics.parameters import VehicleParameters
+from rksp.dynamics.state import PSI, Expr
 
 
 def line_of_sight(x: Expr, target: Expr, p: VehicleParameters) -> Expr:

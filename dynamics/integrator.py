@@ -3,8 +3,7 @@
 from __future__ import annotations
 
 import casadi as ca
-
-from dynamics.state import Expr
+from rksp.dynamics.state import Expr
 
 
 def rk4(f: ca.Function, x: Expr, u: Expr, dt: float | Expr, substeps: int = 1) -> Expr:

@@ -9,10 +9,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
-from dynamics.autopilot import limit_heading_command
-from dynamics.simulator import ClosedLoopSimulator, Rollout
-from dynamics.state import NX, PHI, PSI, THETA, Q, R, U, Z
+from rksp.dynamics.autopilot import limit_heading_command
+from rksp.dynamics.simulator import ClosedLoopSimulator, Rollout
+from rksp.dynamics.state import NX, PHI, PSI, THETA, Q, R, U, Z
 
 
 def cruise_state(depth: float, speed: float, heading: float = 0.0) -> np.ndarray:

@@ -22,9 +22,8 @@ from functools import lru_cache
 
 import casadi as ca
 import numpy as np
-
-from dynamics.parameters import VehicleParameters
-from dynamics.state import NU, NX, Expr
+from rksp.dynamics.parameters import VehicleParameters
+from rksp.dynamics.state import NU, NX, Expr
 
 
 def J1(phi: Expr, theta: Expr, psi: Expr) -> Expr:

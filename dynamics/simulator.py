@@ -18,21 +18,20 @@ from functools import lru_cache
 
 import casadi as ca
 import numpy as np
-
-from dynamics.actuators import actuator_step
-from dynamics.autopilot import N_INTEGRATORS, AutopilotGains, autopilot
-from dynamics.compiled import (
+from rksp.dynamics.actuators import actuator_step
+from rksp.dynamics.autopilot import N_INTEGRATORS, AutopilotGains, autopilot
+from rksp.dynamics.compiled import (
     C_BACKEND,
     VM_BACKEND,
     NativeFunction,
     compile_function,
     compile_native,
 )
-from dynamics.guidance import line_of_sight
-from dynamics.integrator import rk4
-from dynamics.model import auv_ode
-from dynamics.parameters import VehicleParameters
-from dynamics.state import NU, NX, U
+from rksp.dynamics.guidance import line_of_sight
+from rksp.dynamics.integrator import rk4
+from rksp.dynamics.model import auv_ode
+from rksp.dynamics.parameters import VehicleParameters
+from rksp.dynamics.state import NU, NX, U
 
 NS = NX + NU + N_INTEGRATORS
 #: what a rollout's 3-vector reference means: autopilot references

@@ -12,12 +12,11 @@ from dataclasses import replace
 from typing import Any
 
 import numpy as np
-
-from dynamics.simulator import NX, ClosedLoopSimulator
-from planner.npo import path_figures, prune, refine
-from planner.problem import PlanningProblem
-from planner.result import PlanResult, Trajectory, Waypoints
-from planner.rkp import RKPlanner, RKPSettings
+from rksp.dynamics.simulator import NX, ClosedLoopSimulator
+from rksp.planner.core.problem import PlanningProblem
+from rksp.planner.core.trajectory import PlanResult, Trajectory, Waypoints
+from rksp.planner.npo.refine import path_figures, prune, refine
+from rksp.planner.rkp.planner import RKPlanner, RKPSettings
 
 
 def _as_trajectory(states: np.ndarray, controls: np.ndarray, dt: float) -> Trajectory:

@@ -22,17 +22,18 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from dynamics.demo import run_demo
-from planner.mission import InProcessPlanner, fly_mission, mission_json
-from planner.pipeline import plan
-from planner.problem import PlanningProblem, build_problem
-from planner.rkp import RKPSettings
+from rksp.mission.flight import InProcessPlanner, fly_mission, mission_json
+from rksp.planner.core.problem import PlanningProblem, build_problem
+from rksp.planner.core.scenario import builtin_names, builtin_scenario
+from rksp.planner.pipeline import plan
+from rksp.planner.rkp.planner import RKPSettings
+from rksp.service.demo import run_demo
 
 EXIT_OK, EXIT_NOT_REACHED, EXIT_INVALID = 0, 1, 2
 
 
-BUILT_IN_SCENARIO = (Path(__file__).resolve().parent.parent / "examples" / "scenarios"
-                     / "open-water.json")
+#: the built-in scenario ``rksp demo`` plans
+DEMO_SCENARIO = "open-water"
 
 
 def _demo(args: argparse.Namespace) -> int:
@@ -53,13 +54,18 @@ def _demo(args: argparse.Namespace) -> int:
     return status
 
 
-def _read_json(path: Path) -> Any:
+def _read_scenario(source: str) -> Any:
+    """The decoded scenario of a file path, or of a built-in scenario's name."""
+    path = Path(source)
+    if not path.exists() and source in builtin_names():
+        return builtin_scenario(source)
     try:
         return json.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
-        raise SystemExit(_fail(f"{path}: no such file")) from None
+        raise SystemExit(_fail(f"{source}: no such file, nor a built-in scenario"
+                               f" ({', '.join(builtin_names())})")) from None
     except json.JSONDecodeError as err:
-        raise SystemExit(_fail(f"{path}: not valid JSON ({err})")) from None
+        raise SystemExit(_fail(f"{source}: not valid JSON ({err})")) from None
 
 
 def _fail(message: str) -> int:
@@ -74,7 +80,7 @@ def _write(payload: dict[str, Any], output: Path | None) -> None:
 
 
 def _plan(args: argparse.Namespace) -> int:
-    problem = build_problem(_read_json(args.scenario))
+    problem = build_problem(_read_scenario(args.scenario))
     if not isinstance(problem, PlanningProblem):
         _write({"status": problem.status.value, "message": problem.message,
                 "trajectory": [], "waypoints": [], "stats": {}}, args.output)
@@ -86,7 +92,7 @@ def _plan(args: argparse.Namespace) -> int:
     payload = result.to_json()
     _write(payload, args.output)
     if args.plot is not None:
-        from service.plots import plot_plan
+        from rksp.service.plots import plot_plan
 
         plot_plan(args.plot, problem.scenario, result)
     stats = result.stats
@@ -107,7 +113,7 @@ def _plan(args: argparse.Namespace) -> int:
 
 
 def _simulate(args: argparse.Namespace) -> int:
-    problem = build_problem(_read_json(args.scenario))
+    problem = build_problem(_read_scenario(args.scenario))
     if not isinstance(problem, PlanningProblem):
         return _fail(f"{problem.status.value}: {problem.message}")
     planner = InProcessPlanner(problem, replan_budget=args.replan_budget,
@@ -116,7 +122,7 @@ def _simulate(args: argparse.Namespace) -> int:
     payload = mission_json(mission, planner.stats)
     _write(payload, args.output)
     if args.plot is not None:
-        from service.plots import plot_mission
+        from rksp.service.plots import plot_mission
 
         plot_mission(args.plot, problem.scenario, mission)
     print(f"{mission.status}: {len(mission.replans)} re-plan calls,"
@@ -144,7 +150,8 @@ def _replan_line(r: dict[str, Any]) -> str:
 
 def _scenario_arguments(command: argparse.ArgumentParser, output: str) -> None:
     """The scenario, seed, JSON output and plot arguments shared by plan and simulate."""
-    command.add_argument("scenario", type=Path, help="scenario JSON (docs/scenario-format.md)")
+    command.add_argument("scenario", help="scenario JSON file (docs/scenario-format.md), or the"
+                         f" name of a built-in one ({', '.join(builtin_names())})")
     command.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     command.add_argument("-o", "--output", type=Path, help=f"write the {output} JSON here")
     command.add_argument("--plot", type=Path, help="write a PNG plot here")
@@ -157,8 +164,9 @@ def build_parser() -> argparse.ArgumentParser:
     demo = sub.add_parser("demo", help="dynamics demo, then a plan of a built-in scenario")
     demo.add_argument("--plot", type=Path, default=Path("rksp-demo.png"),
                       help="PNG of the dynamics demo (default: rksp-demo.png)")
-    demo.add_argument("--scenario", type=Path, default=BUILT_IN_SCENARIO,
-                      help="scenario to plan after the dynamics demo (default: open-water)")
+    demo.add_argument("--scenario", default=DEMO_SCENARIO,
+                      help="scenario (file or built-in name) to plan after the dynamics demo"
+                      " (default: open-water)")
     demo.set_defaults(handler=_demo)
     plan_cmd = sub.add_parser("plan", help="plan a trajectory for a scenario file")
     _scenario_arguments(plan_cmd, "plan")

@@ -6,10 +6,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-
-from planner.mission import MissionResult
-from planner.result import PlanResult
-from planner.scenario import Obstacle, Scenario
+from rksp.mission.flight import MissionResult
+from rksp.planner.core.scenario import Obstacle, Scenario
+from rksp.planner.core.trajectory import PlanResult
 
 
 def _footprint(ob: Obstacle) -> np.ndarray:

@@ -3,8 +3,7 @@
 from __future__ import annotations
 
 import pytest
-
-from dynamics.simulator import ClosedLoopSimulator
+from rksp.dynamics.simulator import ClosedLoopSimulator
 
 
 @pytest.fixture(scope="session")

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import os
 import shutil
 import subprocess
@@ -10,9 +9,12 @@ import sys
 from pathlib import Path
 
 import pytest
+from rksp.planner.core.scenario import builtin_names, builtin_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
-PACKAGES = ("dynamics", "planner", "service", "clients", "bench")
+PACKAGES = ("dynamics", "planner", "mission", "service", "clients", "bench")
+#: the folders that make up the ``rksp`` namespace, as the wheel installs them
+NAMESPACE = ("dynamics", "planner", "mission", "service")
 
 
 def _tool(name: str) -> str:
@@ -21,14 +23,28 @@ def _tool(name: str) -> str:
     return found
 
 
-def _run(*cmd: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
+def _run(*cmd: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300, env=env)
 
 
-def test_import_layers_contract_holds() -> None:
-    result = _run(_tool("lint-imports"), "--no-cache")
+@pytest.fixture(scope="module")
+def namespace_tree(tmp_path_factory: pytest.TempPathFactory) -> dict[str, str]:
+    """An environment whose PYTHONPATH/MYPYPATH hold the installed layout of the source
+    tree (``rksp/dynamics`` ... as links to the folders, ``rksp_client``), for the tools
+    that read packages from the file system (import-linter, mypy)."""
+    tree = tmp_path_factory.mktemp("layout")
+    (tree / "rksp").mkdir()
+    for folder in NAMESPACE:
+        (tree / "rksp" / folder).symlink_to(ROOT / folder, target_is_directory=True)
+    (tree / "rksp_client").symlink_to(ROOT / "clients" / "rksp_client",
+                                      target_is_directory=True)
+    return dict(os.environ, PYTHONPATH=str(tree), MYPYPATH=str(tree))
+
+
+def test_import_contracts_hold(namespace_tree: dict[str, str]) -> None:
+    result = _run(_tool("lint-imports"), "--no-cache", env=namespace_tree)
     assert result.returncode == 0, result.stdout + result.stderr
-    assert "2 kept, 0 broken" in result.stdout
+    assert "3 kept, 0 broken" in result.stdout
 
 
 def test_ruff_is_clean() -> None:
@@ -36,8 +52,10 @@ def test_ruff_is_clean() -> None:
     assert result.returncode == 0, result.stdout + result.stderr
 
 
-def test_mypy_is_clean() -> None:
-    result = _run(_tool("mypy"))
+def test_mypy_is_clean(namespace_tree: dict[str, str]) -> None:
+    packages = [arg for folder in NAMESPACE for arg in ("-p", f"rksp.{folder}")]
+    result = _run(_tool("mypy"), *packages, "-p", "rksp_client", "-p", "bench",
+                  env=namespace_tree)
     assert result.returncode == 0, result.stdout + result.stderr
 
 
@@ -50,18 +68,17 @@ def test_no_code_reads_the_shared_folder() -> None:
     assert not offenders
 
 
-def test_public_scenarios_are_in_the_project() -> None:
-    names = sorted(p.stem for p in (ROOT / "examples" / "scenarios").glob("*.json"))
-    assert names == ["dynamic", "maze-like", "narrow-passage", "open-water", "unknown-static"]
-    for path in (ROOT / "examples" / "scenarios").glob("*.json"):
-        scenario = json.loads(path.read_text(encoding="utf-8"))
-        assert {"bounds", "start", "goal", "obstacles"} <= set(scenario)
+def test_public_scenarios_are_built_in() -> None:
+    names = builtin_names()
+    assert names == ("dynamic", "maze-like", "narrow-passage", "open-water", "unknown-static")
+    for name in names:
+        assert {"bounds", "start", "goal", "obstacles"} <= set(builtin_scenario(name))
 
 
 def test_cli_demo_prints_figures_and_writes_png(tmp_path: Path) -> None:
     plot = tmp_path / "demo.png"
     env = dict(os.environ, MPLBACKEND="Agg")
-    result = subprocess.run([sys.executable, "-m", "service.cli", "demo", "--plot", str(plot)],
+    result = subprocess.run([sys.executable, "-m", "rksp.service.cli", "demo", "--plot", str(plot)],
                             cwd=ROOT, capture_output=True, text=True, timeout=300, env=env)
     assert result.returncode == 0, result.stderr
     assert "radius 29." in result.stdout
@@ -70,7 +87,7 @@ def test_cli_demo_prints_figures_and_writes_png(tmp_path: Path) -> None:
 
 
 def test_cli_rejects_unknown_command() -> None:
-    result = subprocess.run([sys.executable, "-m", "service.cli", "fly"], cwd=ROOT,
+    result = subprocess.run([sys.executable, "-m", "rksp.service.cli", "fly"], cwd=ROOT,
                             capture_output=True, text=True, timeout=60)
     assert result.returncode != 0
     assert "invalid choice" in result.stderr

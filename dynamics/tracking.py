@@ -1,0 +1,195 @@
+"""The refinement's certificate: fly the optimised plan in simulation at a fine step.
+
+The vehicle is open-loop unstable (README), so replaying the optimised
+controls alone diverges from any plan within a minute, whatever its
+quality.  The certificate therefore flies the optimised controls as
+feed-forward plus a fixed LQR feedback on the deviation from the
+optimised trajectory, expressed in the path frame (position error rotated
+by the reference heading).  The gain comes from the discrete Riccati
+equation of the model linearised at straight, level cruise.  The flown
+samples (states and the controls actually applied, clipped to the fin and
+thrust limits and to the fin rate limit) are the refined trajectory.
+
+The reference between shooting nodes is the model integrated from each node
+under that interval's control, at the same fine step.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+from rksp.dynamics.compiled import NativeFunction, compile_native
+from rksp.dynamics.integrator import rk4
+from rksp.dynamics.model import auv_ode
+from rksp.dynamics.parameters import VehicleParameters
+from rksp.dynamics.state import NU, NX, PSI
+
+#: RK4 sub-steps of one fine step
+FINE_SUBSTEPS = 2
+#: LQR weights: position (1/m^2), attitude (1/rad^2), velocity, rates; fins, thrust
+Q_DIAG = (1.0, 1.0, 1.0, 50.0, 50.0, 50.0, 5.0, 5.0, 5.0, 50.0, 50.0, 50.0)
+R_DIAG = (200.0, 200.0, 0.01)
+
+
+@lru_cache(maxsize=8)
+def _fine_step(p: VehicleParameters) -> tuple[ca.Function, NativeFunction | None]:
+    x, u, h = ca.SX.sym("x", NX), ca.SX.sym("u", NU), ca.SX.sym("h")
+    f = ca.Function("fine_step", [x, u, h], [rk4(auv_ode(p), x, u, h, FINE_SUBSTEPS)])
+    return f, compile_native(f)
+
+
+class FineStepper:
+    """``x_next = RK4(f, x, u, h)`` with ``FINE_SUBSTEPS`` sub-steps, compiled when possible."""
+
+    def __init__(self, p: VehicleParameters) -> None:
+        self._symbolic, self._native = _fine_step(p)
+
+    def __call__(self, x: np.ndarray, u: np.ndarray, h: float) -> np.ndarray:
+        if self._native is not None:
+            return self._native(x, u, np.array([h]))[0].ravel()
+        return np.asarray(self._symbolic(x, u, h)).ravel()
+
+
+@lru_cache(maxsize=8)
+def lqr_gain(p: VehicleParameters, h: float) -> np.ndarray:
+    """Discrete LQR gain K (3 x 12) at straight, level cruise for step ``h`` (s)."""
+    x, u = ca.SX.sym("x", NX), ca.SX.sym("u", NU)
+    step = rk4(auv_ode(p), x, u, h, FINE_SUBSTEPS)
+    jac = ca.Function("cruise_linearisation", [x, u], [ca.jacobian(step, x), ca.jacobian(step, u)])
+    x0 = np.zeros(NX)
+    x0[6] = p.cruise_speed
+    u0 = np.array([0.0, 0.0, -p.Xuu * p.cruise_speed**2])
+    a, b = (np.asarray(m) for m in jac(x0, u0))
+    q, r = np.diag(Q_DIAG), np.diag(R_DIAG)
+    pm = q.copy()
+    for _ in range(5000):
+        k = np.linalg.solve(r + b.T @ pm @ b, b.T @ pm @ a)
+        nxt = q + a.T @ pm @ (a - b @ k)
+        if np.max(np.abs(nxt - pm)) < 1e-9 * max(1.0, np.max(np.abs(pm))):
+            pm = nxt
+            break
+        pm = nxt
+    return np.linalg.solve(r + b.T @ pm @ b, b.T @ pm @ a)
+
+
+def path_frame_error(x: np.ndarray, ref: np.ndarray) -> np.ndarray:
+    """Deviation of ``x`` from ``ref``, position rotated into the reference heading."""
+    e = x - ref
+    c, s = math.cos(ref[PSI]), math.sin(ref[PSI])
+    e[0], e[1] = c * e[0] + s * e[1], -s * e[0] + c * e[1]
+    e[PSI] = math.atan2(math.sin(e[PSI]), math.cos(e[PSI]))
+    return e
+
+
+@dataclass(frozen=True)
+class TrackedFlight:
+    """The certificate run: fine samples of the flown and reference trajectories."""
+
+    t: np.ndarray
+    states: np.ndarray        # flown (M+1, 12)
+    controls: np.ndarray      # applied (M, 3)
+    reference: np.ndarray     # optimised, re-integrated per interval (M+1, 12)
+    max_defect: float         # m-scale state mismatch at the shooting nodes (inf-norm)
+
+
+def track(p: VehicleParameters, nodes: np.ndarray, controls: np.ndarray, T: float,
+          u_start: np.ndarray, max_fine_step: float = 0.1) -> TrackedFlight:
+    """Fly the OCP solution (nodes (N+1, 12), controls (N, 3), final time T) with
+    feed-forward plus LQR feedback; see the module docstring."""
+    n = len(controls)
+    h = T / n
+    m = max(1, math.ceil(h / max_fine_step - 1e-9))
+    step = h / m
+    stepper = FineStepper(p)
+    gain = lqr_gain(p, round(step, 6))
+    reference, defect = [nodes[0]], 0.0
+    for k in range(n):
+        x = nodes[k]
+        for _ in range(m):
+            x = stepper(x, controls[k], step)
+            reference.append(x)
+        defect = max(defect, float(np.max(np.abs(x - nodes[k + 1]))))
+    ref = np.asarray(reference)
+    lo = np.array([-p.fin_max, -p.fin_max, p.thrust_min])
+    hi = np.array([p.fin_max, p.fin_max, p.thrust_max])
+    slew = np.array([p.fin_rate_max * step, p.fin_rate_max * step, np.inf])
+    x, previous = nodes[0].copy(), np.asarray(u_start, dtype=float)
+    flown, applied = [x.copy()], []
+    for j in range(n * m):
+        feed_forward = controls[j // m]
+        u = feed_forward - gain @ path_frame_error(x, ref[j])
+        u = np.clip(np.clip(u, previous - slew, previous + slew), lo, hi)
+        x = stepper(x, u, step)
+        flown.append(x.copy())
+        applied.append(u)
+        previous = u
+    t = step * np.arange(n * m + 1)
+    return TrackedFlight(t, np.asarray(flown), np.asarray(applied), ref, defect)
+
+
+#: control steps per call of the compiled tracking rollout
+TRACK_CHUNK = 100
+
+
+@lru_cache(maxsize=8)
+def _tracking_rollout(p: VehicleParameters) -> tuple[ca.Function, NativeFunction | None]:
+    """``TRACK_CHUNK`` steps of feed-forward plus LQR tracking, as one function of
+    ``([x; u_prev] (15), [u_ff; x_ref; h; vec(K)] (52 x n))`` giving
+    ``[x_next; u_applied]`` (15 x n); the step ``h`` (s) and gain ``K`` are per step."""
+    x, previous = ca.SX.sym("x", NX), ca.SX.sym("u_prev", NU)
+    feed_forward, ref = ca.SX.sym("u_ff", NU), ca.SX.sym("x_ref", NX)
+    h, gain = ca.SX.sym("h"), ca.SX.sym("K", NU, NX)
+    e = x - ref
+    c, s = ca.cos(ref[PSI]), ca.sin(ref[PSI])
+    rotated = ca.vertcat(c * e[0] + s * e[1], -s * e[0] + c * e[1], e[2:PSI],
+                         ca.atan2(ca.sin(e[PSI]), ca.cos(e[PSI])), e[PSI + 1:])
+    u = feed_forward - gain @ rotated
+    slew = ca.vertcat(p.fin_rate_max * h, p.fin_rate_max * h, 1e9)
+    u = ca.fmin(ca.fmax(u, previous - slew), previous + slew)
+    u = ca.fmin(ca.fmax(u, ca.DM([-p.fin_max, -p.fin_max, p.thrust_min])),
+                ca.DM([p.fin_max, p.fin_max, p.thrust_max]))
+    x_next = rk4(auv_ode(p), x, u, h, FINE_SUBSTEPS)
+    per_step = ca.vertcat(feed_forward, ref, h, gain.reshape((-1, 1)))
+    step = ca.Function("track_step", [ca.vertcat(x, previous), per_step],
+                       [ca.vertcat(x_next, u)])
+    roll = step.mapaccum("track_rollout", TRACK_CHUNK)
+    return roll, compile_native(roll)
+
+
+def track_reference(p: VehicleParameters, x0: np.ndarray, u_prev: np.ndarray,
+                    t: np.ndarray, states: np.ndarray, controls: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """Fly a reference (sample times ``t`` (N,) s, ``states`` (N, 12), ``controls`` (N, 3)
+    held over each step) from ``x0`` with the LQR tracker (gain of the step rounded to
+    0.01 s), the actuators at ``u_prev`` before the first step: flown states (N, 12),
+    applied controls (N-1, 3)."""
+    symbolic, native = _tracking_rollout(p)
+    steps = np.diff(t)
+    n = len(steps)
+    rounded, which = np.unique(np.round(steps, 2), return_inverse=True)
+    gains = np.array([lqr_gain(p, float(h)).reshape(-1, order="F") for h in rounded])
+    block = np.hstack([controls[:n], states[:n], steps[:, None],
+                       gains[which]])
+    chunks = -(-n // TRACK_CHUNK)
+    block = np.vstack([block, np.repeat(block[-1:], chunks * TRACK_CHUNK - n, axis=0)])
+    carry = np.concatenate([x0, u_prev])
+    out = []
+    for k in range(chunks):
+        inputs = block[k * TRACK_CHUNK:(k + 1) * TRACK_CHUNK].T
+        result = native(carry, inputs)[0] if native is not None else np.asarray(
+            symbolic(carry, inputs))
+        out.append(result.T)
+        carry = result[:, -1]
+    flown = np.vstack(out)[:n]
+    return np.vstack([x0[None, :], flown[:, :NX]]), flown[:, NX:]
+
+
+def warm_up_tracker(p: VehicleParameters, h: float) -> None:
+    """Compile (or load) the tracker and compute the gain of step ``h`` (s) ahead of the
+    first time-critical call."""
+    _tracking_rollout(p)
+    lqr_gain(p, round(h, 2))

@@ -1,0 +1,204 @@
+"""State and path validity: inside the bounds and ``clearance`` away from obstacles.
+
+Collision checking is python-fcl over a broad-phase manager
+(``DynamicAABBTreeCollisionManager``), so a query's cost grows with the
+obstacles near it, not with all obstacles.
+
+Clearance is honoured by swept volumes, not by inflating obstacles: a
+path (the vehicle's reference point) is cut into chords of about
+``CHORD`` metres of arc, and each chord is an FCL capsule of radius
+``clearance + deviation``, where ``deviation`` is the largest distance of
+the chord's own samples from it (plus a sagitta bound for the arc between
+two samples, 0.15 m apart at cruise: under 2 mm even at the 2.6 m
+full-rudder turning radius).  A capsule touches an obstacle exactly when
+its chord passes within that radius of the surface, so boxes keep sharp
+edges and clearance is exact on every shape, conservative by the
+deviation (a few mm).
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Sequence
+
+import fcl
+import numpy as np
+from rksp.planner.core.scenario import Obstacle
+
+#: chord of the fine swept-path check (m)
+CHORD = 0.8
+#: chord of the coarse first pass (m)
+COARSE_CHORD = 6.0
+#: radius (m) bounding the curvature between two consecutive samples (0.1 s apart)
+MIN_TURN_RADIUS = 2.0
+
+
+def _rotation_z(yaw: float) -> np.ndarray:
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def collision_object(obstacle: Obstacle, t: float = 0.0) -> fcl.CollisionObject:
+    """The FCL object of an obstacle, at time ``t`` (s) for a moving one."""
+    centre = obstacle.center + obstacle.velocity * t
+    if obstacle.type == "box":
+        geometry = fcl.Box(*obstacle.size)
+        return fcl.CollisionObject(geometry, fcl.Transform(_rotation_z(obstacle.yaw), centre))
+    if obstacle.type == "sphere":
+        return fcl.CollisionObject(fcl.Sphere(obstacle.radius), fcl.Transform(centre))
+    return fcl.CollisionObject(fcl.Cylinder(obstacle.radius, obstacle.height),
+                               fcl.Transform(centre))
+
+
+def _chord_capsules(starts: np.ndarray, ends: np.ndarray,
+                    radii: np.ndarray) -> list[fcl.CollisionObject]:
+    """FCL capsules from ``starts[i]`` to ``ends[i]`` with radius ``radii[i]``.
+
+    An FCL capsule's axis is its local z; the quaternion ``(1 + z.u, z x u)``
+    (normalised) turns z onto the chord direction ``u``.
+    """
+    axis = ends - starts
+    length = np.maximum(np.linalg.norm(axis, axis=1), 1e-9)
+    u = axis / length[:, None]
+    quaternion = np.column_stack([1.0 + u[:, 2], -u[:, 1], u[:, 0], np.zeros(len(u))])
+    flipped = quaternion[:, 0] < 1e-9
+    quaternion[flipped] = [0.0, 1.0, 0.0, 0.0]
+    quaternion /= np.linalg.norm(quaternion, axis=1)[:, None]
+    centres = 0.5 * (starts + ends)
+    return [fcl.CollisionObject(fcl.Capsule(max(float(r), 1e-9), float(h)),
+                                fcl.Transform(q, c))
+            for r, h, q, c in zip(radii, length, quaternion, centres, strict=True)]
+
+
+class ValidityChecker:
+    """Validity of points and paths against static obstacles and bounds.
+
+    Parameters
+    ----------
+    obstacles : the obstacles to avoid.
+    clearance : least distance (m) from every obstacle surface.
+    bounds_min, bounds_max : the box (m) the vehicle's reference point stays in.
+    """
+
+    def __init__(self, obstacles: Sequence[Obstacle], clearance: float,
+                 bounds_min: np.ndarray, bounds_max: np.ndarray, t: float = 0.0) -> None:
+        self.obstacles = tuple(obstacles)
+        self.clearance = float(clearance)
+        self.bounds_min = np.asarray(bounds_min, dtype=float)
+        self.bounds_max = np.asarray(bounds_max, dtype=float)
+        self._objects = [collision_object(o, t) for o in self.obstacles]
+        self._manager = fcl.DynamicAABBTreeCollisionManager()
+        self._manager.registerObjects(self._objects)
+        self._manager.setup()
+        self._radius = self.clearance
+        self._box = (tuple(self.bounds_min.tolist()), tuple(self.bounds_max.tolist()))
+        self._probe = fcl.Sphere(max(self.clearance, 1e-9))   # shared by point queries
+
+    def in_bounds(self, positions: np.ndarray) -> np.ndarray:
+        """Boolean per position (N, 3): inside the bounds box."""
+        p = np.atleast_2d(positions)
+        return np.all((p >= self.bounds_min) & (p <= self.bounds_max), axis=1)
+
+    def distance(self, point: np.ndarray) -> float:
+        """Distance (m) from ``point`` to the nearest obstacle surface; <= 0 inside one,
+        ``inf`` with no obstacles."""
+        if not self._objects:
+            return float("inf")
+        probe = fcl.CollisionObject(fcl.Sphere(1e-9), fcl.Transform(np.asarray(point, float)))
+        data = fcl.DistanceData()
+        self._manager.distance(probe, data, fcl.defaultDistanceCallback)
+        return float(data.result.min_distance)
+
+    def nearest_obstacle(self, point: np.ndarray) -> str | None:
+        """Id of the obstacle nearest to ``point`` (a linear scan: for messages only)."""
+        if not self._objects:
+            return None
+        probe = fcl.CollisionObject(fcl.Sphere(1e-9), fcl.Transform(np.asarray(point, float)))
+        distances = [self._distance_to(obj, probe) for obj in self._objects]
+        return self.obstacles[int(np.argmin(distances))].id
+
+    @staticmethod
+    def _distance_to(obj: fcl.CollisionObject, probe: fcl.CollisionObject) -> float:
+        result = fcl.DistanceResult()
+        return float(fcl.distance(obj, probe, fcl.DistanceRequest(), result))
+
+    def point_valid(self, point: np.ndarray) -> bool:
+        """Inside the bounds and farther than ``clearance`` from every obstacle."""
+        x, y, z = (float(v) for v in point[:3])
+        (x0, y0, z0), (x1, y1, z1) = self._box
+        if not (x0 <= x <= x1 and y0 <= y <= y1 and z0 <= z <= z1):
+            return False
+        return not self._touches(fcl.CollisionObject(self._probe,
+                                                     fcl.Transform(np.array([x, y, z]))))
+
+    def _touches(self, probe: fcl.CollisionObject) -> bool:
+        if not self._objects:
+            return False
+        data = fcl.CollisionData()
+        self._manager.collide(probe, data, fcl.defaultCollisionCallback)
+        return bool(data.result.is_collision)
+
+    def valid_prefix(self, positions: np.ndarray) -> int:
+        """Number of leading samples of a path (N, 3) that form a valid polyline.
+
+        ``positions[0]`` is taken as valid (a tree vertex already checked).
+        Returns ``N`` when the whole path is valid.  A coarse pass (chords of
+        ``COARSE_CHORD``) clears most of a path at once; only coarse pieces that
+        touch an obstacle are re-checked with fine chords.
+        """
+        n = len(positions)
+        outside = np.nonzero(~self.in_bounds(positions))[0]
+        limit = int(outside[0]) if len(outside) else n
+        if limit <= 1 or not self._objects:
+            return max(limit, 1)
+        checked = positions[:limit]
+        low, high = checked.min(axis=0) - self._radius, checked.max(axis=0) + self._radius
+        if not self._touches(fcl.CollisionObject(fcl.Box(*(high - low)),
+                                                 fcl.Transform(0.5 * (low + high)))):
+            return limit
+        coarse = _checkpoints(checked, COARSE_CHORD)
+        for (a, b), capsule in zip(itertools.pairwise(coarse), self._capsules(checked, coarse),
+                                   strict=True):
+            if not self._touches(capsule):
+                continue
+            fine = a + _checkpoints(checked[a:b + 1], CHORD)
+            hit = self._first_touch(checked, fine)
+            if hit is not None:
+                return hit + 1
+        return limit
+
+    def _capsules(self, positions: np.ndarray, marks: np.ndarray) -> list[fcl.CollisionObject]:
+        deviation = _chord_deviation(positions, marks)
+        return _chord_capsules(positions[marks[:-1]], positions[marks[1:]],
+                               self._radius + deviation)
+
+    def _first_touch(self, positions: np.ndarray, marks: np.ndarray) -> int | None:
+        for start, capsule in zip(marks[:-1], self._capsules(positions, marks), strict=True):
+            if self._touches(capsule):
+                return int(start)
+        return None
+
+
+def _checkpoints(positions: np.ndarray, chord: float) -> np.ndarray:
+    """Indices along a path splitting it into pieces of about ``chord`` metres of arc
+    (always the first and last index)."""
+    steps = np.linalg.norm(np.diff(positions, axis=0), axis=1)
+    arc = np.concatenate([[0.0], np.cumsum(steps)])
+    cuts = np.searchsorted(arc, np.arange(chord, arc[-1], chord), side="right") - 1
+    return np.unique(np.concatenate([[0], cuts, [len(positions) - 1]]))
+
+
+def _chord_deviation(positions: np.ndarray, marks: np.ndarray) -> np.ndarray:
+    """Largest distance (m) of the samples between consecutive marks from their chord,
+    plus the sagitta bound of the arc between two samples."""
+    index = np.arange(marks[0], marks[-1] + 1)
+    segment = np.clip(np.searchsorted(marks, index, side="right") - 1, 0, len(marks) - 2)
+    a, b = positions[marks[segment]], positions[marks[segment + 1]]
+    chord = b - a
+    length2 = np.maximum((chord * chord).sum(axis=1), 1e-18)
+    along = np.clip(((positions[index] - a) * chord).sum(axis=1) / length2, 0.0, 1.0)
+    distance = np.linalg.norm(positions[index] - a - along[:, None] * chord, axis=1)
+    out = np.zeros(len(marks) - 1)
+    np.maximum.at(out, segment, distance)
+    step = float(np.linalg.norm(np.diff(positions[index], axis=0), axis=1).max())
+    return out + step**2 / (8.0 * MIN_TURN_RADIUS)

@@ -1,0 +1,86 @@
+"""NPO for a re-planned section: the multiple-shooting refinement of one local path.
+
+The section LRK spliced in (LS to its end in the local goal ball, or to the
+mission's goal) is the warm start of the same OCP as a whole plan
+(:func:`rksp.planner.npo.refine.refine`): the start is the state at LS with its actuator
+positions, the goal a ball of ``SECTION_GOAL_RADIUS`` around the section's
+end (or the mission's goal ball), the obstacles the known static ones.
+Its node count is one of ``SECTION_NODES`` so that the few solvers a
+re-planner needs are built once (:func:`prepare`) rather than per call.
+Moving obstacles enter the OCP as half-spaces that move with them
+(:func:`rksp.planner.npo.corridor.interval_half_spaces`); the refined section is
+certified like a whole plan against the static ones, and the spliced plan is
+checked afterwards, in space-time, against the moving ones.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from rksp.dynamics.parameters import VehicleParameters
+from rksp.planner.core.moving import MovingObstacle
+from rksp.planner.core.problem import PlanningProblem
+from rksp.planner.core.scenario import Obstacle
+from rksp.planner.core.trajectory import Trajectory
+from rksp.planner.core.validity import ValidityChecker
+from rksp.planner.npo.ocp import OCPShape, ocp_for
+from rksp.planner.npo.refine import NODE_SPACING, SLOTS, SUBSTEPS, refine
+
+SECTION_NODES = (12, 18, 24, 36)   # shooting intervals a section may get
+SECTION_GOAL_RADIUS = 5.0      # m around the section's end
+REFINE_MIN = 0.25              # s of budget left below which a section is not refined
+
+
+def prepare(vehicle: VehicleParameters) -> None:
+    """Build (once per process) the solvers of every section shape."""
+    for n in SECTION_NODES:
+        ocp_for(OCPShape(vehicle, n, 2 * SLOTS, SUBSTEPS))
+
+
+def section_nodes(duration: float) -> int | None:
+    """The node count for a section of ``duration`` s (intervals of at most
+    ``NODE_SPACING`` s, as for a whole plan), or None when the largest count is too few."""
+    for n in SECTION_NODES:
+        if duration <= NODE_SPACING * n:
+            return n
+    return None
+
+
+def refine_section(problem: PlanningProblem, section: Trajectory, static: list[Obstacle],
+                   goal: np.ndarray | None, goal_radius: float, deadline: float,
+                   moving: Sequence[MovingObstacle] = (), t0: float = 0.0
+                   ) -> tuple[Trajectory | None, dict[str, Any]]:
+    """Refine ``section`` (its first state is LS, at ``t0`` s) towards ``goal`` (default: a
+    ball of ``SECTION_GOAL_RADIUS`` around its end) within the wall-clock ``deadline``
+    (``time.perf_counter()`` s), clear of ``static`` and, at the nodes' times, of
+    ``moving``.  (refined trajectory, figures) or (None, figures with the reason)."""
+    figures: dict[str, Any] = {"before_s": round(section.duration, 2)}
+    left = deadline - time.perf_counter()
+    if left < REFINE_MIN:
+        figures.update(accepted=False, reason=f"{left:.2f} s of budget left (< {REFINE_MIN} s)")
+        return None, figures
+    nodes = section_nodes(section.duration)
+    if nodes is None:
+        figures.update(accepted=False, reason="section too long to refine in a re-plan")
+        return None, figures
+    sc = problem.scenario
+    end = section.states[-1, :3] if goal is None else goal
+    radius = SECTION_GOAL_RADIUS if goal is None else goal_radius
+    local = PlanningProblem(
+        dataclasses.replace(sc, obstacles=tuple(static), goal_position=np.asarray(end, float),
+                            goal_radius=radius),
+        problem.vehicle, section.states[0].copy(),
+        ValidityChecker(static, sc.clearance, sc.bounds_min, sc.bounds_max))
+    warm = Trajectory(section.t - section.t[0], section.states, section.controls)
+    refined, stats = refine(local, warm, section.controls[0], left, nodes, moving, t0)
+    figures.update(accepted=refined is not None, nodes=nodes, ipopt_status=stats["ipopt_status"],
+                   solve_ms=round(1e3 * stats["solve_time_s"], 1))
+    if refined is None:
+        figures["reason"] = stats["reason"]
+        return None, figures
+    figures["after_s"] = round(refined.duration, 2)
+    return refined, figures

@@ -1,0 +1,235 @@
+"""The pieces LRK builds a repaired plan from: local trees, splices, the way back
+onto the old plan, the reactive methods' evasive edge and the fallback manoeuvre.
+
+Every piece starts from a state of the plan it continues (the closed-loop
+state with the plan's actuator positions), so a splice is continuous in
+state.  What a splice adds is checked against the static obstacles and, in
+space-time, the moving ones; the old plan it joins again is left to the
+re-planner's next conflict check.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Sequence
+
+import numpy as np
+from rksp.dynamics.simulator import NX, ClosedLoopSimulator
+from rksp.dynamics.state import PSI
+from rksp.dynamics.tracking import track_reference, warm_up_tracker
+from rksp.planner.core.moving import MovingObstacle, first_conflict
+from rksp.planner.core.problem import PlanningProblem
+from rksp.planner.core.scenario import Obstacle
+from rksp.planner.core.trajectory import PlanResult, Trajectory
+from rksp.planner.core.validity import ValidityChecker
+from rksp.planner.lrk.conflict import arc_length
+from rksp.planner.npo.follow import WaypointFollower
+from rksp.planner.rkp.planner import RKPlanner, RKPSettings
+
+REJOIN_SPACING = 40.0    # m between the old plan's points re-flown after a section
+REJOIN_AHEAD = 60.0      # m: nearer rejoin points are dropped (two turning radii)
+FALLBACK_SPEED = 0.5     # m/s, slow steerage speed of the fallback manoeuvre
+FALLBACK_TIME = 60.0     # s of fallback manoeuvre returned
+EVADE_TIME = 20.0        # s of the reactive methods' evasive edge
+JOIN_TIME = 120.0        # s: longest tracking flight until back on the old plan
+JOIN_POSITION = 0.05     # m: back on the old plan (with JOIN_ANGLE, JOIN_SPEED)
+JOIN_ANGLE = 0.005       # rad
+JOIN_SPEED = 0.01        # m/s, and rad/s for the rates
+LOCAL_GOAL_BIAS = 0.1    # local trees: share of samples at the local goal
+LOCAL_HINT_BIAS = 0.15   # local trees: share of samples near the detour points
+LOCAL_CONNECT = 120.0    # m: local trees' new vertices this near the goal steer to it
+
+
+class SectionBuilder:
+    """Builds and splices plan sections for one planning problem."""
+
+    def __init__(self, problem: PlanningProblem, local_iterations: int = 50_000,
+                 seed: int = 0) -> None:
+        self.problem = problem
+        self.local_iterations = local_iterations
+        self.seed = seed
+        self.sim = ClosedLoopSimulator(problem.vehicle)
+        self.los = ClosedLoopSimulator(problem.vehicle, guidance="los")
+        warm_up_tracker(problem.vehicle, self.sim.dt)
+
+    def checker(self, obstacles: Sequence[Obstacle]) -> ValidityChecker:
+        sc = self.problem.scenario
+        return ValidityChecker(obstacles, sc.clearance, sc.bounds_min, sc.bounds_max)
+
+    def root(self, plan: Trajectory, index: int) -> np.ndarray:
+        """The closed-loop state (19) of ``plan`` at sample ``index``."""
+        s = self.sim.initial_state(plan.states[index])
+        s[NX:NX + 3] = plan.controls[index]
+        return s
+
+    def tree(self, plan: Trajectory, ls: int, goal: np.ndarray, radius: float,
+             heading: float | None, bounds: tuple[np.ndarray, np.ndarray],
+             static: list[Obstacle], moving: Sequence[MovingObstacle], deadline: float,
+             hints: np.ndarray | None = None) -> PlanResult:
+        """A local kinodynamic tree from ``plan`` at LS to a goal ball (with a heading, if
+        given) inside ``bounds``; edges are checked against ``moving`` in space-time.
+        EXACT, or APPROXIMATE with the branch nearest the goal."""
+        sc = self.problem.scenario
+        low, high = bounds
+        scenario = dataclasses.replace(sc, obstacles=tuple(static), goal_position=goal,
+                                       goal_radius=radius, bounds_min=low, bounds_max=high)
+        checker = ValidityChecker(static, sc.clearance, low, high)
+        local = PlanningProblem(scenario, self.problem.vehicle, plan.states[ls].copy(), checker)
+        budget = max(deadline - time.perf_counter(), 0.05)
+        settings = RKPSettings(seed=self.seed, time_budget=budget,
+                               max_iterations=self.local_iterations,
+                               goal_bias=LOCAL_GOAL_BIAS, hint_bias=LOCAL_HINT_BIAS,
+                               goal_connect=LOCAL_CONNECT)
+        return RKPlanner(local, settings, self.sim, root=self.root(plan, ls),
+                         goal_heading=heading, t_root=float(plan.t[ls]), moving=moving,
+                         hints=hints).solve()
+
+    def splice(self, plan: Trajectory, ls: int, pieces: list[Trajectory]) -> Trajectory:
+        """``plan`` up to LS, then pieces that continue it, each with its own time steps
+        (a piece's first state is the previous one's last)."""
+        states = np.vstack([plan.states[:ls + 1]] + [p.states[1:] for p in pieces])
+        controls = np.vstack([plan.controls[:ls]] + [p.controls[:-1] for p in pieces]
+                             + [pieces[-1].controls[-1:]])
+        steps = np.concatenate([np.diff(p.t) for p in pieces])
+        return Trajectory(np.concatenate([plan.t[:ls + 1], plan.t[ls] + np.cumsum(steps)]),
+                          states, controls)
+
+    def rejoin(self, base: Trajectory, ls: int, section: Trajectory, plan: Trajectory,
+               resume: int, static: list[Obstacle], moving: Sequence[MovingObstacle]
+               ) -> Trajectory | str:
+        """``base`` up to LS, the local ``section``, then back onto ``plan`` at or after
+        sample ``resume``: tracked back onto it (:meth:`track_back`; what is new is checked
+        in space-time, the rest of ``plan`` is left to the caller's next conflict check),
+        or else ``plan`` re-flown through its points (all checked).  A plan, or why not."""
+        clearance = self.problem.scenario.clearance
+        tracked = self.track_back(base, ls, section, plan, resume, static)
+        if tracked is not None:
+            new, joined = tracked
+            if not first_conflict(new.t[ls:joined + 1], new.states[ls:joined + 1, :3], moving,
+                                  clearance):
+                return new
+        flown = self.refly(base, ls, section, plan, resume, static)
+        if isinstance(flown, str):
+            return flown
+        if first_conflict(flown.t[ls:], flown.states[ls:, :3], moving, clearance):
+            return "the spliced plan still meets a moving obstacle"
+        return flown
+
+    def track_back(self, base: Trajectory, ls: int, section: Trajectory, plan: Trajectory,
+                   resume: int, static: list[Obstacle]) -> tuple[Trajectory, int] | None:
+        """From the section's end, fly the rest of ``plan`` (from its sample nearest the
+        end, near ``resume``) with the LQR tracker: the state comes back onto ``plan``
+        within the join tolerances inside ``JOIN_TIME`` and then stays on it (to about a
+        micrometre), so the whole rest is the tracked flight and the splice has no jump.
+        (Should that flight end outside the goal ball where ``plan`` ends inside, ``plan``
+        itself follows the join instead, a jump within the tolerances.)  Returns the
+        spliced plan and the index where it joins, or None if the state does not come
+        back or the flight to the join is invalid."""
+        end = section.states[-1]
+        window = np.arange(max(resume - 100, 0), min(resume + 300, len(plan.t) - 1))
+        if not len(window):
+            return None
+        j = int(window[np.argmin(np.linalg.norm(plan.states[window, :3] - end[:3], axis=1))])
+        rest = Trajectory(plan.t[j:], plan.states[j:], plan.controls[j:])
+        if len(rest.t) < 2:
+            return None
+        flown, applied = track_reference(self.problem.vehicle, end, section.controls[-1],
+                                          rest.t, rest.states, rest.controls)
+        error = join_error(flown, rest.states)
+        joined = np.nonzero((error <= 1.0) & (rest.t - rest.t[0] <= JOIN_TIME))[0]
+        if not len(joined):
+            return None
+        k = max(int(joined[0]), 1)
+        if self.checker(static).valid_prefix(flown[:k + 1, :3]) <= k:
+            return None
+        if self._in_goal(flown[-1]) or not self._in_goal(rest.states[-1]):
+            tracked = Trajectory(rest.t, flown, np.vstack([applied, applied[-1:]]))
+            return self.splice(base, ls, [section, tracked]), ls + len(section.t) - 1 + k
+        head = Trajectory(rest.t[:k + 1], flown[:k + 1], np.vstack([applied[:k], applied[k - 1:k]]))
+        tail = Trajectory(rest.t[k:], rest.states[k:], rest.controls[k:])
+        return self.splice(base, ls, [section, head, tail]), ls + len(section.t) - 1 + k
+
+    def _in_goal(self, state: np.ndarray) -> bool:
+        sc = self.problem.scenario
+        return bool(np.linalg.norm(state[:3] - sc.goal_position) <= sc.goal_radius)
+
+    def refly(self, base: Trajectory, ls: int, section: Trajectory, plan: Trajectory,
+              resume: int, static: list[Obstacle]) -> Trajectory | str:
+        """``base`` up to LS, the local ``section``, then ``plan`` re-flown through its
+        points after sample ``resume`` by line of sight."""
+        sc = self.problem.scenario
+        follower = WaypointFollower(self.los, self.checker(static), sc.goal_position,
+                                    sc.goal_radius)
+        arc = arc_length(plan.states[resume:, :3])
+        marks = np.searchsorted(arc, np.arange(REJOIN_SPACING, arc[-1], REJOIN_SPACING))
+        points = plan.states[resume + marks, :3] if len(marks) else np.zeros((0, 3))
+        end_state = self.sim.initial_state(section.states[-1])
+        end_state[NX:NX + 3] = section.controls[-1]
+        rest = follower.fly(end_state, reachable_tail(points, end_state))
+        if rest is None:
+            return "the plan can neither be tracked back onto nor re-flown from the end"
+        return self.splice(base, ls, [section, piece(rest.states, rest.controls, self.sim.dt)])
+
+    def evasive(self, plan: Trajectory, t_now: float, cp1: int, static: list[Obstacle],
+                moving: Sequence[MovingObstacle]) -> tuple[Trajectory, int] | str:
+        """The plan up to now plus an evasive edge (turn 30 deg away from the conflict,
+        hold depth, cruise, ``EVADE_TIME`` s): the base of the reactive methods, with its
+        end, the second local start SLS.  Or why there is none."""
+        now = int(np.searchsorted(plan.t, t_now))
+        p = self.problem.vehicle
+        reference = np.array([plan.states[now, PSI] - _away(plan, now, cp1) * p.yaw_cmd_step_max,
+                              plan.states[now, 2], p.cruise_speed])
+        roll = self.sim.rollout(self.root(plan, now), reference, round(EVADE_TIME / self.sim.dt))
+        if self.checker(static).valid_prefix(roll.states[:, :3]) < len(roll.states):
+            return "the evasive edge is not collision-free"
+        if first_conflict(plan.t[now] + roll.t, roll.states[:, :3], moving,
+                          self.problem.scenario.clearance):
+            return "the evasive edge meets a moving obstacle"
+        base = self.splice(plan, now, [piece(roll.states, roll.controls, self.sim.dt)])
+        return base, len(base.t) - 1
+
+    def fallback(self, plan: Trajectory, t_now: float, conflict_index: int) -> Trajectory:
+        """Slow to ``FALLBACK_SPEED``, hold depth and turn 90 deg away from the conflict,
+        for ``FALLBACK_TIME`` s."""
+        now = int(np.searchsorted(plan.t, t_now))
+        x = plan.states[now]
+        reference = np.array([x[PSI] - _away(plan, now, conflict_index) * np.pi / 2, x[2],
+                              FALLBACK_SPEED])
+        roll = self.sim.rollout(self.root(plan, now), reference, int(FALLBACK_TIME / self.sim.dt))
+        return self.splice(plan, now, [piece(roll.states, roll.controls, self.sim.dt)])
+
+
+def piece(states: np.ndarray, controls: np.ndarray, dt: float) -> Trajectory:
+    """A flown piece (states (n+1, 12), controls (n, 3), step ``dt`` s) as a trajectory
+    (its last control repeated)."""
+    return Trajectory(dt * np.arange(len(states)), states, np.vstack([controls, controls[-1:]]))
+
+
+def join_error(flown: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """Per sample, the largest state error relative to the join tolerances (<= 1: joined)."""
+    e = flown - reference
+    e[:, 3:6] = np.arctan2(np.sin(e[:, 3:6]), np.cos(e[:, 3:6]))
+    scale = np.array([JOIN_POSITION] * 3 + [JOIN_ANGLE] * 3 + [JOIN_SPEED] * 6)
+    return np.abs(e / scale).max(axis=1)
+
+
+def _away(plan: Trajectory, now: int, towards: int) -> float:
+    """+1 when the sample ``towards`` lies to the left of the heading at ``now``, else -1
+    (the sign of a turn away from it is then negative)."""
+    x = plan.states[now]
+    delta = plan.states[towards, :2] - x[:2]
+    return float(np.sign(np.sin(np.arctan2(delta[1], delta[0]) - x[PSI])) or 1.0)
+
+
+def reachable_tail(points: np.ndarray, state: np.ndarray,
+                   ahead: float = REJOIN_AHEAD) -> np.ndarray:
+    """Drop leading points the vehicle cannot fly to directly: nearer than ``ahead`` m
+    or more than 90 deg off its heading."""
+    for i, point in enumerate(points):
+        delta = point[:2] - state[:2]
+        off = np.arctan2(delta[1], delta[0]) - state[PSI]
+        ahead_of = abs(np.arctan2(np.sin(off), np.cos(off))) <= np.pi / 2
+        if np.linalg.norm(delta) >= ahead and ahead_of:
+            return points[i:]
+    return points[len(points):]

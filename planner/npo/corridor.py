@@ -1,0 +1,145 @@
+"""Separating half-spaces around a warm-start path: the NLP's clearance constraints.
+
+Every obstacle is convex.  For a warm-start node ``p`` and a nearby
+obstacle with closest surface point ``c``, the plane through ``c`` with
+normal ``n = (p - c) / |p - c|`` separates the obstacle from ``p``, so any
+position with ``n . x >= n . c + clearance`` is at least ``clearance`` from
+the obstacle.  The constraints are linear (cheap and well conditioned for
+IPOPT) and conservative.  The half-spaces of a shooting interval are
+taken at the midpoint of its warm-start chord and imposed on both of its
+nodes, so the whole chord between the optimised nodes lies in them
+(half-spaces are convex); only the curvature between nodes (tens of cm)
+needs the extra margin added to the clearance.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from rksp.planner.core.moving import GROWTH, MovingObstacle
+from rksp.planner.core.scenario import Obstacle
+
+
+def closest_points(points: np.ndarray, ob: Obstacle) -> np.ndarray:
+    """Closest surface points (N, 3) of ``ob`` to ``points`` (N, 3) outside it."""
+    rel = points - ob.center
+    if ob.type == "sphere":
+        norm = np.maximum(np.linalg.norm(rel, axis=1, keepdims=True), 1e-12)
+        return ob.center + ob.radius * rel / norm
+    if ob.type == "box":
+        c, s = np.cos(ob.yaw), np.sin(ob.yaw)
+        local = np.column_stack([c * rel[:, 0] + s * rel[:, 1], -s * rel[:, 0] + c * rel[:, 1],
+                                 rel[:, 2]])
+        half = ob.size / 2.0
+        clamped = np.clip(local, -half, half)
+        inside = np.all(np.abs(local) < half, axis=1)
+        if np.any(inside):  # project interior points to the nearest face
+            depth = half - np.abs(local[inside])
+            axis = np.argmin(depth, axis=1)
+            rows = np.nonzero(inside)[0]
+            clamped[rows, axis] = np.sign(local[rows, axis]) * half[axis]
+        world = np.column_stack([c * clamped[:, 0] - s * clamped[:, 1],
+                                 s * clamped[:, 0] + c * clamped[:, 1], clamped[:, 2]])
+        return ob.center + world
+    radial = np.hypot(rel[:, 0], rel[:, 1])
+    scale = np.where(radial > ob.radius, ob.radius / np.maximum(radial, 1e-12), 1.0)
+    half_height = ob.height / 2.0
+    out = np.column_stack([rel[:, 0] * scale, rel[:, 1] * scale,
+                           np.clip(rel[:, 2], -half_height, half_height)])
+    inside = (radial <= ob.radius) & (np.abs(rel[:, 2]) <= half_height)
+    if np.any(inside):  # interior: push to the side wall
+        norm = np.maximum(radial[inside], 1e-12)[:, None]
+        out[inside, :2] = rel[inside, :2] / norm * ob.radius
+    return ob.center + out
+
+
+def half_spaces(points: np.ndarray, obstacles: Sequence[Obstacle], clearance: float,
+                slots: int, reach: float, shifts: np.ndarray | None = None
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The ``slots`` nearest obstacles (within ``reach`` m) of each point as half-spaces.
+
+    ``shifts`` (N, M, 3), optional: obstacle m stands displaced by ``shifts[k, m]`` (m)
+    when seen from point k (a moving obstacle at that point's time).
+
+    Returns
+    -------
+    normals : (N, slots, 3); a zero normal marks an unused slot.
+    offsets : (N, slots); point k must satisfy ``normals[k, s] . p_k >= offsets[k, s]``
+        (an unused slot has offset -1, always satisfied).
+    chosen : (N, slots) index of the obstacle of each slot, -1 when unused.
+    """
+    n = len(points)
+    normals = np.zeros((n, slots, 3))
+    offsets = -np.ones((n, slots))
+    chosen = -np.ones((n, slots), dtype=int)
+    if not obstacles:
+        return normals, offsets, chosen
+    candidates = []
+    for m, ob in enumerate(obstacles):
+        shift = np.zeros((n, 3)) if shifts is None else shifts[:, m]
+        surface = closest_points(points - shift, ob) + shift
+        gap = points - surface
+        distance = np.linalg.norm(gap, axis=1)
+        unit = gap / np.maximum(distance, 1e-9)[:, None]
+        candidates.append((distance, unit, surface))
+    distance = np.stack([d for d, _, _ in candidates], axis=1)      # (N, M)
+    order = np.argsort(distance, axis=1)[:, :slots]
+    for k in range(n):
+        for s, m in enumerate(order[k]):
+            if distance[k, m] > reach:
+                break
+            _, unit, surface = candidates[m]
+            normals[k, s] = unit[k]
+            offsets[k, s] = float(unit[k] @ surface[k]) + clearance
+            chosen[k, s] = m
+    return normals, offsets, chosen
+
+
+def interval_half_spaces(nodes: np.ndarray, obstacles: Sequence[Obstacle], clearance: float,
+                         slots: int, reach: float, moving: Sequence[MovingObstacle] = (),
+                         t0: float = 0.0, T0: float = 1.0
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Half-spaces per node (N+1, 2 * slots): those of the interval before the node and
+    those of the interval after it, each taken at its warm-start chord midpoint.
+
+    Moving obstacles (optional) are taken where they are predicted at the midpoint's
+    warm-start time (``t0 + (i + 1/2) T0 / N`` s for interval i), grown by the
+    prediction's uncertainty at that time (:data:`rksp.planner.core.moving.GROWTH`);
+    their plane then moves
+    with them: at node k, reached at ``t0 + k T / N`` for the final time ``T``, it must
+    hold ``normal . p_k - drift_k T >= offset_k`` with ``drift_k = (normal . v) k / N``
+    (zero for static obstacles), linear in the node and in ``T``.
+
+    Returns normals (N+1, 2 slots, 3), offsets (N+1, 2 slots), drifts (N+1, 2 slots).
+    """
+    mid = 0.5 * (nodes[:-1] + nodes[1:])
+    n = len(mid)
+    t_mid = t0 + (np.arange(n) + 0.5) * T0 / n
+    every = [*obstacles, *(mo.obstacle for mo in moving)]
+    velocity = np.zeros((len(every), 3))
+    shifts = None
+    if moving:
+        velocity[len(obstacles):] = [mo.obstacle.velocity for mo in moving]
+        stamps = np.zeros(len(every))
+        stamps[len(obstacles):] = [mo.stamp for mo in moving]
+        shifts = (t_mid[:, None] - stamps[None, :])[:, :, None] * velocity[None, :, :]
+        shifts[:, :len(obstacles)] = 0.0
+    normals, offsets, chosen = half_spaces(mid, every, clearance, slots, reach, shifts)
+    rate = np.einsum("isd,isd->is", normals, velocity[np.maximum(chosen, 0)])
+    rate[chosen < 0] = 0.0                      # (normal . v) per interval slot
+    if moving:   # the prediction's uncertainty growth at the midpoint's time
+        pad = np.zeros((n, len(every)))
+        pad[:, len(obstacles):] = GROWTH * np.abs(t_mid[:, None] - stamps[None, len(obstacles):])
+        offsets += np.where(chosen >= 0, np.take_along_axis(pad, np.maximum(chosen, 0), 1), 0.0)
+    node_normals = np.zeros((n + 1, 2 * slots, 3))
+    node_offsets = -np.ones((n + 1, 2 * slots))
+    node_drifts = np.zeros((n + 1, 2 * slots))
+    k = np.arange(n + 1)[:, None]
+    # the plane at node time t_k: offset_mid + rate (t_k - t_mid), t_k = t0 + k T / N
+    constant = offsets + rate * (t0 - t_mid)[:, None]
+    node_normals[1:, :slots], node_normals[:-1, slots:] = normals, normals
+    node_offsets[1:, :slots], node_offsets[:-1, slots:] = constant, constant
+    node_drifts[1:, :slots] = rate * k[1:] / n
+    node_drifts[:-1, slots:] = rate * k[:-1] / n
+    return node_normals, node_offsets, node_drifts

@@ -1,0 +1,117 @@
+"""Fly the closed-loop vehicle through a list of waypoints (line-of-sight guidance).
+
+A leg flies towards its waypoint until the vehicle is within ``capture``
+metres or has passed it (its along-track distance turns negative); the last
+leg flies to the goal centre until the goal ball is entered.  Every state
+is simulated, so a flight is flyable by construction; it is valid when the
+validity checker accepts every leg and no state exceeds the pitch limit.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from rksp.dynamics.simulator import ClosedLoopSimulator
+from rksp.dynamics.state import THETA
+from rksp.planner.core.validity import ValidityChecker
+
+
+@dataclass(frozen=True)
+class Flight:
+    """A flown path: ``states`` (N+1, 12), ``controls`` (N, 3), the closed-loop
+    state at each waypoint capture (``captures[i]`` for waypoint i) and the
+    sample index of each capture (``capture_index``)."""
+
+    states: np.ndarray
+    controls: np.ndarray
+    captures: tuple[np.ndarray, ...]
+    capture_index: tuple[int, ...]
+
+    @property
+    def steps(self) -> int:
+        """Number of control steps."""
+        return len(self.controls)
+
+
+#: control steps per rollout call of a leg (one compiled rollout length)
+CHUNK = 100
+
+
+class WaypointFollower:
+    """Flies waypoint lists with a line-of-sight simulator (``guidance="los"``)."""
+
+    def __init__(self, sim: ClosedLoopSimulator, checker: ValidityChecker, goal: np.ndarray,
+                 goal_radius: float, capture: float = 8.0, leg_margin: float = 1.6) -> None:
+        if sim.guidance != "los":
+            raise ValueError("WaypointFollower needs a simulator with guidance='los'")
+        self.sim = sim
+        self.checker = checker
+        self.goal = np.asarray(goal, dtype=float)
+        self.goal_radius = goal_radius
+        self.capture = capture
+        self.leg_margin = leg_margin
+        self.pitch_max = sim.params.pitch_cmd_max
+
+    def _leg_limit(self, start: np.ndarray, target: np.ndarray) -> int:
+        """Most control steps a leg may take: a turn-around plus the distance, with margin."""
+        distance = float(np.linalg.norm(target - start[:3]))
+        seconds = math.pi / self.sim.params.yaw_rate_max + distance / self.sim.params.cruise_speed
+        return math.ceil(self.leg_margin * seconds / self.sim.dt)
+
+    def _captured(self, states: np.ndarray, target: np.ndarray, final: bool) -> np.ndarray:
+        positions = states[:, :3]
+        if final:
+            return np.linalg.norm(positions - self.goal, axis=1) <= self.goal_radius
+        to_target = target - positions
+        heading = np.column_stack([np.cos(states[:, 5]), np.sin(states[:, 5])])
+        passed = (to_target[:, :2] * heading).sum(axis=1) < 0.0
+        near = np.linalg.norm(to_target[:, :2], axis=1) <= self.capture
+        return near | (passed & (np.linalg.norm(to_target, axis=1) <= 3 * self.capture))
+
+    def fly_leg(self, s0: np.ndarray, target: np.ndarray, final: bool, max_steps: int
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """One leg in chunks of ``CHUNK`` steps: (states, controls, closed-loop state at
+        capture), or None if it does not capture within its limit or ``max_steps``, or
+        becomes invalid."""
+        limit = min(self._leg_limit(s0, target), max_steps)
+        states, controls = [s0[None, :12]], []
+        s, taken = s0, 0
+        while taken < limit:
+            roll = self.sim.rollout(s, target, CHUNK)
+            done = np.nonzero(self._captured(roll.states[1:], target, final))[0]
+            end = int(done[0]) + 1 if len(done) else CHUNK
+            piece = roll.states[:end + 1]
+            if np.abs(piece[:, THETA]).max() > self.pitch_max:
+                return None
+            if self.checker.valid_prefix(piece[:, :3]) < end + 1:
+                return None
+            states.append(piece[1:])
+            controls.append(roll.controls[:end])
+            s, taken = roll.closed_loop[end], taken + end
+            if len(done):
+                return np.vstack(states), np.vstack(controls), s
+        return None
+
+    def fly(self, s0: np.ndarray, waypoints: np.ndarray,
+            max_steps: int | None = None) -> Flight | None:
+        """Fly ``waypoints`` (K, 3) then into the goal ball; None if any leg fails or
+        the flight would take more than ``max_steps`` control steps."""
+        budget = max_steps if max_steps is not None else 10**9
+        states, controls = [s0[None, :12]], []
+        captures, indices = [], []
+        s, count = s0, 0
+        targets = [*list(waypoints), self.goal]
+        for i, target in enumerate(targets):
+            leg = self.fly_leg(s, np.asarray(target, dtype=float), i == len(targets) - 1,
+                               budget - count)
+            if leg is None:
+                return None
+            leg_states, leg_controls, s = leg
+            states.append(leg_states[1:])
+            controls.append(leg_controls)
+            count += len(leg_controls)
+            captures.append(s)
+            indices.append(count)
+        return Flight(np.vstack(states), np.vstack(controls), tuple(captures), tuple(indices))

@@ -1,0 +1,107 @@
+"""Steer (Algorithm 2): fly the closed-loop vehicle from a vertex towards a sample.
+
+The autopilot is commanded towards ``q_rand``: heading = bearing to the
+sample, limited to +-30 deg from the current heading (Table 1); depth =
+the sample's depth, kept ``depth_margin`` inside the bounds; speed = the
+cruise speed.  The rollout stops once the vehicle is ``step`` metres
+(Euclidean, from the vertex) away.  Every state of the edge is simulated,
+so the edge is flyable by construction.  A goal may also require a heading
+(within a tolerance), and edges may be checked against moving obstacles in
+space-time (the vertex's absolute time plus the edge's own), as LRK's local
+trees do.  An edge that would leave the free
+space is cut ``backoff`` seconds before the first violation and kept if it
+still covers ``min_fraction`` of the step.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from rksp.dynamics.autopilot import limit_heading_command
+from rksp.dynamics.simulator import ClosedLoopSimulator
+from rksp.dynamics.state import PSI, THETA
+from rksp.planner.core.moving import MovingObstacle, first_conflict
+from rksp.planner.core.validity import ValidityChecker
+from rksp.planner.rkp.tree import Edge
+
+
+@dataclass(frozen=True)
+class SteerResult:
+    """The grown edge (or None when nothing usable remained) and whether it
+    entered the goal ball (the edge then ends at its first state inside)."""
+
+    edge: Edge | None
+    reached_goal: bool
+
+
+class Steer:
+    """Closed-loop steer function over one simulator and one validity checker.
+
+    Parameters
+    ----------
+    step : the paper's Delta q (m), the Euclidean length of a full edge.
+    """
+
+    def __init__(self, sim: ClosedLoopSimulator, checker: ValidityChecker, step: float,
+                 goal: np.ndarray, goal_radius: float, depth_margin: float = 2.0,
+                 goal_heading: float | None = None, heading_tolerance: float = 0.8,
+                 moving: Sequence[MovingObstacle] = (),
+                 backoff: float = 3.0, min_fraction: float = 0.25) -> None:
+        self.sim = sim
+        self.checker = checker
+        self.step = step
+        self.goal = np.asarray(goal, dtype=float)
+        self.goal_radius = goal_radius
+        self.goal_heading = goal_heading
+        self.moving = tuple(moving)
+        self.heading_tolerance = heading_tolerance
+        self.speed = sim.params.cruise_speed
+        self.n_steps = math.ceil(1.1 * step / (self.speed * sim.dt))
+        self.backoff_steps = round(backoff / sim.dt)
+        self.min_fraction = min_fraction
+        low, high = checker.bounds_min[2] + depth_margin, checker.bounds_max[2] - depth_margin
+        self.depth_range = (low, max(low, high))
+
+    def reference(self, closed_loop: np.ndarray, target: np.ndarray) -> np.ndarray:
+        """Autopilot reference ``[psi_cmd, z_cmd, u_cmd]`` from a state towards ``target``."""
+        delta = target[:2] - closed_loop[:2]
+        bearing = math.atan2(delta[1], delta[0])
+        psi_cmd = limit_heading_command(float(closed_loop[PSI]), bearing, self.sim.params)
+        z_cmd = float(np.clip(target[2], *self.depth_range))
+        return np.array([psi_cmd, z_cmd, self.speed])
+
+    def __call__(self, closed_loop: np.ndarray, target: np.ndarray,
+                 t_start: float = 0.0) -> SteerResult:
+        """Grow an edge from ``closed_loop`` towards ``target``; ``t_start`` (s) is the
+        vertex's absolute time, against which moving obstacles are predicted."""
+        roll = self.sim.rollout(closed_loop, self.reference(closed_loop, target), self.n_steps)
+        positions = roll.states[:, :3]
+        travelled = np.linalg.norm(positions - positions[0], axis=1)
+        beyond = np.nonzero(travelled >= self.step)[0]
+        end = int(beyond[0]) if len(beyond) else self.n_steps
+        steep = np.nonzero(np.abs(roll.states[:end + 1, THETA])
+                           > self.sim.params.pitch_cmd_max)[0]
+        if len(steep):
+            end = int(steep[0]) - 1 - self.backoff_steps
+        if end >= 1 and (valid := self.checker.valid_prefix(positions[:end + 1])) < end + 1:
+            end = valid - 1 - self.backoff_steps
+        if end >= 1 and self.moving:
+            meet = first_conflict(t_start + roll.t[:end + 1], positions[:end + 1], self.moving,
+                                  self.checker.clearance)
+            if meet is not None:
+                end = meet.first - 1 - self.backoff_steps
+        if end < 1 or travelled[end] < self.min_fraction * min(self.step, travelled.max()):
+            return SteerResult(None, False)
+        arrived = np.linalg.norm(positions[:end + 1] - self.goal, axis=1) <= self.goal_radius
+        if self.goal_heading is not None:
+            off = np.angle(np.exp(1j * (roll.states[:end + 1, PSI] - self.goal_heading)))
+            arrived &= np.abs(off) <= self.heading_tolerance
+        inside = np.nonzero(arrived)[0]
+        reached = len(inside) > 0
+        if reached:
+            end = max(int(inside[0]), 1)
+        edge = Edge(roll.states[:end + 1], roll.controls[:end], roll.closed_loop[end].copy())
+        return SteerResult(edge, reached)

@@ -1,0 +1,62 @@
+"""Closed-loop missions with hidden and moving obstacles, checked independently."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from rksp.mission.flight import InProcessPlanner, fly_mission, sensed
+from rksp.planner.core.problem import PlanningProblem, build_problem
+from rksp.planner.core.scenario import builtin_scenario, parse_obstacle
+
+from tests.trajectory_check import signed_distance
+
+
+def _problem(name: str) -> tuple[dict, PlanningProblem]:
+    raw = builtin_scenario(name)
+    problem = build_problem(raw)
+    assert isinstance(problem, PlanningProblem)
+    return raw, problem
+
+
+def _assert_safe_and_arrived(raw: dict, t: np.ndarray, states: np.ndarray) -> None:
+    positions = states[:, :3]
+    goal = raw["goal"]
+    assert np.linalg.norm(positions[-1] - goal["position"]) <= goal["radius"]
+    clearance = raw["clearance"]
+    for ob in raw["obstacles"] + raw["unknown_obstacles"]:
+        assert signed_distance(positions, ob).min() >= clearance - 1e-6, ob["id"]
+    for ob in raw["moving_obstacles"]:
+        centres = np.asarray(ob["center"]) + np.outer(t, ob["velocity"])
+        gaps = [signed_distance(positions[i:i + 1], dict(ob, center=centres[i].tolist()))[0]
+                for i in range(len(t))]
+        assert min(gaps) >= clearance, ob["id"]
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_unknown_static_missions_avoid_the_hidden_obstacles(seed: int) -> None:
+    raw, problem = _problem("unknown-static")
+    mission = fly_mission(problem, InProcessPlanner(problem), seed)
+    assert mission.status == "REACHED", mission.stats
+    _assert_safe_and_arrived(raw, mission.t, mission.states)
+    detected = {r["trigger"] for r in mission.replans}
+    assert any("unknown obstacle" in trigger for trigger in detected)
+    assert mission.stats["replanned_local_paths"] >= 1
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_dynamic_missions_avoid_the_moving_obstacles(seed: int) -> None:
+    raw, problem = _problem("dynamic")
+    # unrefined plans fly at cruise speed, the speed the moving obstacles are timed for
+    mission = fly_mission(problem, InProcessPlanner(problem, refine=False), seed)
+    assert mission.status == "REACHED", mission.stats
+    _assert_safe_and_arrived(raw, mission.t, mission.states)
+    assert any("moving obstacle" in r["trigger"] for r in mission.replans)
+
+
+def test_sonar_sees_only_inside_its_range_and_cone() -> None:
+    ob = parse_obstacle({"id": "s", "type": "sphere", "center": [70, 0, 10], "radius": 5}, "s")
+    here = np.array([0.0, 0.0, 10.0])
+    assert sensed(ob, here, 0.0, 80.0, np.radians(120.0))
+    assert not sensed(ob, here, np.pi, 80.0, np.radians(120.0))       # behind
+    assert not sensed(ob, here, 0.0, 60.0, np.radians(120.0))         # out of range
+    assert sensed(ob, here, np.radians(55.0), 80.0, np.radians(120.0))  # near the cone edge

@@ -1,0 +1,308 @@
+"""LRK: conflict detection in space-time, STILL_VALID, the four methods, tracking back, fallback."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+from rksp.dynamics.parameters import VehicleParameters
+from rksp.dynamics.reference_numpy import rk4_step
+from rksp.dynamics.tracking import FineStepper, lqr_gain, path_frame_error, track_reference
+from rksp.planner.core.moving import MovingObstacle, first_conflict
+from rksp.planner.core.problem import PlanningProblem, build_problem
+from rksp.planner.core.scenario import builtin_scenario, parse_obstacle
+from rksp.planner.core.trajectory import Trajectory
+from rksp.planner.core.validity import ValidityChecker
+from rksp.planner.lrk.conflict import detour_points, find_conflict
+from rksp.planner.lrk.replanner import ObstacleUpdate, Replanner, ReplanStatus
+from rksp.planner.lrk.section_refine import refine_section
+from rksp.planner.lrk.sections import join_error
+from rksp.planner.pipeline import plan
+from rksp.planner.rkp.planner import RKPSettings
+
+from tests.trajectory_check import signed_distance
+
+problem_vehicle = VehicleParameters.default()
+
+
+@pytest.fixture(scope="module")
+def setting() -> tuple[dict, PlanningProblem, Trajectory]:
+    raw = builtin_scenario("unknown-static")
+    problem = build_problem(raw)
+    assert isinstance(problem, PlanningProblem)
+    result = plan(problem, RKPSettings(seed=0), refine_path=False)
+    assert result.trajectory is not None
+    return raw, problem, result.trajectory
+
+
+def _sphere_on_path(traj: Trajectory, t: float, radius: float, ident: str) -> dict:
+    k = int(np.searchsorted(traj.t, t))
+    return {"id": ident, "type": "sphere", "center": traj.states[k, :3].tolist(),
+            "radius": radius}
+
+
+def _crossing(traj: Trajectory, t_cross: float, shift: float = 0.0) -> MovingObstacle:
+    """A sphere moving east at 0.8 m/s that is on the path at ``t_cross + shift``."""
+    k = int(np.searchsorted(traj.t, t_cross))
+    velocity = np.array([0.0, 0.8, 0.0])
+    centre = traj.states[k, :3] - velocity * (t_cross + shift)
+    raw = {"id": "m1", "type": "sphere", "center": centre.tolist(), "radius": 8.0,
+           "velocity": velocity.tolist()}
+    return MovingObstacle(parse_obstacle(raw, "m1", moving=True), 0.0)
+
+
+def _assert_repaired(raw: dict, old: Trajectory, new: Trajectory, kept_until: float,
+                     added: list[dict]) -> None:
+    """``new`` equals ``old`` up to ``kept_until`` (s); from there each sample follows
+    the model from the previous one under its held control (independent numpy RK4: no
+    jump at LS, LG or where it joins the old plan; every step of the first 2,000
+    after ``kept_until``, which cover the new section and its join, and every 10th
+    after); it keeps clearance from the known and ``added`` obstacles (independent
+    signed distances) and ends in the goal ball."""
+    k = int(np.searchsorted(old.t, kept_until))
+    assert np.array_equal(new.states[:k + 1], old.states[:k + 1])
+    steps = [*range(k, min(k + 2000, len(new.t) - 1)), *range(k + 2000, len(new.t) - 1, 10)]
+    for i in steps:
+        x, h = new.states[i], float(new.t[i + 1] - new.t[i])
+        for _ in range(2):
+            x = rk4_step(x, new.controls[i], h / 2, problem_vehicle)
+        assert np.abs(x[:3] - new.states[i + 1, :3]).max() < 1e-3, (i, new.t[i])
+    for ob in [*raw["obstacles"], *added]:
+        assert signed_distance(new.states[:, :3], ob).min() >= raw["clearance"] - 1e-6
+    goal = raw["goal"]
+    assert np.linalg.norm(new.states[-1, :3] - goal["position"]) <= goal["radius"]
+
+
+def test_update_off_the_path_is_still_valid(setting: tuple) -> None:
+    _, problem, traj = setting
+    far = {"id": "far", "type": "sphere", "center": [990.0, 10.0, 50.0], "radius": 5.0}
+    update = ObstacleUpdate(static=(parse_obstacle(far, "far"),))
+    result = Replanner(problem).replan(traj, 3, 100.0, update)
+    assert result.status is ReplanStatus.STILL_VALID
+    assert result.trajectory is traj and result.version == 3
+    assert result.stats["latency_ms"] < 1000.0
+
+
+def test_moving_conflict_is_detected_in_space_time(setting: tuple) -> None:
+    _, _, traj = setting
+    on_time = first_conflict(traj.t, traj.states[:, :3], [_crossing(traj, 300.0)], 2.0)
+    assert on_time is not None
+    assert traj.t[on_time.first] < 300.0 < traj.t[on_time.last]
+    # the same obstacle crossing the path two minutes earlier never meets the vehicle
+    early = first_conflict(traj.t, traj.states[:, :3], [_crossing(traj, 300.0, -120.0)], 2.0)
+    assert early is None
+
+
+def test_static_obstacle_on_the_path_is_avoided_by_method_1(setting: tuple) -> None:
+    raw, problem, traj = setting
+    blocker = _sphere_on_path(traj, 250.0, 15.0, "new1")
+    update = ObstacleUpdate(static=(parse_obstacle(blocker, "new1"),))
+    result = Replanner(problem, budget=20.0).replan(traj, 1, 100.0, update)
+    assert result.status is ReplanStatus.REPLANNED
+    assert result.method == "local_kinodynamic_planning"
+    assert result.version == 2
+    # unchanged up to LS, continuous in state through the splice
+    _assert_repaired(raw, traj, result.trajectory, result.stats["ls_t"], [blocker])
+
+
+def test_no_way_through_gives_fallback_with_time_to_conflict(setting: tuple) -> None:
+    _, problem, traj = setting
+    k = int(np.searchsorted(traj.t, 250.0))
+    wall = {"id": "wall", "type": "box", "center": traj.states[k, :3].tolist(),
+            "size": [3000.0, 3000.0, 300.0], "yaw": 0.0}
+    wall["size"] = [40.0, 3000.0, 300.0] if abs(np.cos(traj.states[k, 5])) > 0.7 \
+        else [3000.0, 40.0, 300.0]
+    update = ObstacleUpdate(static=(parse_obstacle(wall, "wall"),))
+    result = Replanner(problem, budget=1.0).replan(traj, 1, 100.0, update)
+    assert result.status is ReplanStatus.NO_SAFE_REPLAN
+    assert result.method == "fallback_turn_away"
+    assert result.tried and result.tried[0]["method"] == "local_kinodynamic_planning"
+    assert result.stats["time_to_conflict_s"] > 0.0
+    fallback = result.trajectory
+    now = int(np.searchsorted(fallback.t, 100.0))
+    tail = fallback.states[now:]
+    assert tail[-1, 6] < 0.7                                  # slowed down
+    assert abs(tail[-1, 2] - tail[0, 2]) < 2.0                # held depth
+    assert abs(np.sin(tail[-1, 5] - tail[0, 5])) > 0.9        # turned about 90 deg
+
+
+def test_crossing_moving_obstacle_is_avoided_in_space_time(setting: tuple) -> None:
+    raw, problem, traj = setting
+    crossing = _crossing(traj, 300.0)
+    result = Replanner(problem, budget=15.0).replan(traj, 1, 100.0,
+                                                    ObstacleUpdate(moving=(crossing,)))
+    assert result.status is ReplanStatus.REPLANNED
+    new = result.trajectory
+    ob = crossing.obstacle
+    # independent space-time check: obstacle centre at each sample time, its radius
+    # grown by the documented 0.05 m per second of prediction
+    centres = ob.center + np.outer(new.t - crossing.stamp, ob.velocity)
+    gaps = (np.linalg.norm(new.states[:, :3] - centres, axis=1)
+            - (ob.radius + 0.05 * np.abs(new.t - crossing.stamp)))
+    assert gaps.min() >= raw["clearance"]
+    for static in raw["obstacles"]:
+        assert signed_distance(new.states[:, :3], static).min() >= raw["clearance"] - 1e-6
+
+
+def test_obstacle_near_the_goal_is_avoided_with_the_goal_as_local_goal(setting: tuple) -> None:
+    raw, problem, traj = setting
+    # a blocker 40 s before the end of the plan: LG would fall inside the goal region
+    blocker = _sphere_on_path(traj, float(traj.t[-1]) - 40.0, 6.0, "late")
+    update = ObstacleUpdate(static=(parse_obstacle(blocker, "late"),))
+    t_now = float(traj.t[-1]) - 120.0
+    result = Replanner(problem, budget=20.0).replan(traj, 1, t_now, update)
+    assert result.status is ReplanStatus.REPLANNED, result.tried
+    goal = raw["goal"]
+    lg = int(np.searchsorted(traj.t, result.stats["lg_t"]))
+    assert np.linalg.norm(traj.states[lg, :3] - goal["position"]) <= goal["radius"] + 40.0
+    new = result.trajectory
+    assert signed_distance(new.states[:, :3], blocker).min() >= raw["clearance"] - 1e-6
+    assert np.linalg.norm(new.states[-1, :3] - goal["position"]) <= goal["radius"]
+
+
+@pytest.mark.parametrize(("ahead", "reaction", "method"), [
+    # LG lies far enough past the evasive edge's end (SLS): method 3 reaches it
+    (45.0, 50.0, "reactive_kinodynamic_planning"),
+    # LG lies just past SLS: method 3's tree cannot arrive with LG's heading, and
+    # method 4 extracts its branch nearest LG and continues towards LG2
+    (25.0, 30.0, "reactive_local_tree_path_extraction"),
+])
+def test_conflict_sooner_than_reaction_time_uses_reactive_methods(
+        setting: tuple, ahead: float, reaction: float, method: str) -> None:
+    raw, problem, traj = setting
+    t_now = 100.0
+    blocker = _sphere_on_path(traj, t_now + ahead, 4.0, "close")
+    update = ObstacleUpdate(static=(parse_obstacle(blocker, "close"),))
+    # the reaction time puts LS beyond CP1: methods 1 and 2 cannot apply
+    replanner = Replanner(problem, budget=3.0, reaction_time=reaction)
+    result = replanner.replan(traj, 1, t_now, update)
+    names = [entry["method"] for entry in result.tried]
+    assert names[:2] == ["local_kinodynamic_planning", "local_tree_path_extraction"]
+    assert result.tried[0]["outcome"] == "conflict sooner than the reaction time"
+    assert result.status is ReplanStatus.REPLANNED, result.tried
+    assert result.method == method
+    _assert_repaired(raw, traj, result.trajectory, t_now, [blocker])
+
+
+def test_method_2_extracts_the_branch_when_the_local_tree_is_cut_short(setting: tuple) -> None:
+    raw, problem, traj = setting
+    blocker = _sphere_on_path(traj, 300.0, 10.0, "b")
+    update = ObstacleUpdate(static=(parse_obstacle(blocker, "b"),))
+    # four iterations (a deterministic stand-in for a spent time budget): the local tree
+    # cannot reach LG, so method 1 fails and method 2 extracts its branch nearest LG
+    replanner = Replanner(problem, budget=5.0, local_iterations=4)
+    result = replanner.replan(traj, 1, 100.0, update)
+    assert result.tried[0] == {"method": "local_kinodynamic_planning",
+                               "outcome": "local tree did not reach LG (APPROXIMATE)"}
+    assert result.status is ReplanStatus.REPLANNED, result.tried
+    assert result.method == "local_tree_path_extraction"
+    _assert_repaired(raw, traj, result.trajectory, result.stats["ls_t"], [blocker])
+
+
+def test_detour_points_are_free_and_beside_the_conflict(setting: tuple) -> None:
+    raw, problem, traj = setting
+    blocker = _sphere_on_path(traj, 250.0, 15.0, "b")
+    static = [*problem.scenario.obstacles, parse_obstacle(blocker, "b")]
+    checker = ValidityChecker(static, raw["clearance"], problem.scenario.bounds_min,
+                              problem.scenario.bounds_max)
+    found = find_conflict(traj, 100.0, checker, ())
+    assert found is not None
+    points = detour_points(traj, *found, checker)
+    assert len(points) >= 2
+    centre = np.asarray(blocker["center"])
+    for point in points:
+        assert checker.point_valid(point)
+        # outside the blocker's clearance, but within reach of it
+        assert 15.0 + raw["clearance"] < np.linalg.norm(point - centre) < 15.0 + 110.0
+
+
+def test_tracking_back_joins_the_old_plan_within_tolerance(setting: tuple) -> None:
+    _, problem, traj = setting
+    k = int(np.searchsorted(traj.t, 200.0))
+    reference = Trajectory(traj.t[k:k + 1200], traj.states[k:k + 1200], traj.controls[k:k + 1200])
+    start = reference.states[0].copy()
+    start[1] += 6.0          # 6 m to the side, 0.3 rad off the reference heading
+    start[5] += 0.3
+    flown, applied = track_reference(problem.vehicle, start, reference.controls[0],
+                                      reference.t, reference.states, reference.controls)
+    error = join_error(flown, reference.states)
+    assert error[0] > 1.0 and error[-1] <= 1.0          # off at first, joined at the end
+    assert np.abs(applied[:, :2]).max() <= problem.vehicle.fin_max + 1e-12
+    # the compiled tracker is the documented law: an independent step-by-step replay
+    stepper, gain = FineStepper(problem.vehicle), lqr_gain(problem.vehicle, 0.1)
+    x, previous = start.copy(), reference.controls[0].copy()
+    slew = np.array([problem.vehicle.fin_rate_max * 0.1] * 2 + [np.inf])
+    low = np.array([-problem.vehicle.fin_max, -problem.vehicle.fin_max,
+                    problem.vehicle.thrust_min])
+    high = np.array([problem.vehicle.fin_max, problem.vehicle.fin_max,
+                     problem.vehicle.thrust_max])
+    for j in range(300):
+        u = reference.controls[j] - gain @ path_frame_error(x, reference.states[j])
+        u = np.clip(np.clip(u, previous - slew, previous + slew), low, high)
+        x = stepper(x, u, float(reference.t[j + 1] - reference.t[j]))
+        previous = u
+        assert np.allclose(x, flown[j + 1], atol=1e-9)
+
+
+def test_two_conflicts_in_one_update_are_both_repaired(setting: tuple) -> None:
+    raw, problem, traj = setting
+    first = _sphere_on_path(traj, 250.0, 10.0, "first")
+    second = _sphere_on_path(traj, 420.0, 10.0, "second")
+    update = ObstacleUpdate(static=(parse_obstacle(first, "first"),
+                                    parse_obstacle(second, "second")))
+    result = Replanner(problem, budget=20.0, refine=False).replan(traj, 1, 100.0, update)
+    assert result.status is ReplanStatus.REPLANNED, result.tried
+    assert "remaining_conflict" not in result.stats
+    assert [entry["outcome"] for entry in result.tried].count("ok") == 2
+    _assert_repaired(raw, traj, result.trajectory, result.stats["ls_t"], [first, second])
+
+
+def test_the_re_planned_section_is_refined_when_the_budget_allows(setting: tuple) -> None:
+    raw, problem, traj = setting
+    blocker = _sphere_on_path(traj, 250.0, 15.0, "new1")
+    update = ObstacleUpdate(static=(parse_obstacle(blocker, "new1"),))
+    plain = Replanner(problem, budget=20.0, refine=False).replan(traj, 1, 100.0, update)
+    refined = Replanner(problem, budget=20.0).replan(traj, 1, 100.0, update)
+    assert "refinement" not in plain.stats
+    figures = refined.stats["refinement"]
+    assert figures["accepted"], figures
+    assert figures["ipopt_status"] == "Solve_Succeeded"
+    assert figures["after_s"] < figures["before_s"]
+    _assert_repaired(raw, traj, refined.trajectory, refined.stats["ls_t"], [blocker])
+    # the refined plan arrives sooner than the plain repair of the same conflict
+    assert refined.trajectory.t[-1] < plain.trajectory.t[-1]
+
+
+def test_no_budget_left_means_no_refinement_and_says_so(setting: tuple) -> None:
+    _, problem, traj = setting
+    section = Trajectory(traj.t[:600], traj.states[:600], traj.controls[:600])
+    refined, figures = refine_section(problem, section, list(problem.scenario.obstacles),
+                                      None, 0.0, deadline=time.perf_counter() + 0.1)
+    assert refined is None
+    assert figures["accepted"] is False
+    assert "of budget left" in figures["reason"]
+    too_long = Trajectory(traj.t[:3000], traj.states[:3000], traj.controls[:3000])
+    refined, figures = refine_section(problem, too_long, [], None, 0.0,
+                                      deadline=time.perf_counter() + 60.0)
+    assert refined is None and figures["reason"] == "section too long to refine in a re-plan"
+
+
+def test_a_conflict_beyond_the_repairs_of_one_call_is_reported(setting: tuple) -> None:
+    raw, problem, traj = setting
+    blockers = [_sphere_on_path(traj, t, 8.0, f"b{i}")
+                for i, t in enumerate((220.0, 340.0, 460.0, 580.0))]
+    update = ObstacleUpdate(static=tuple(parse_obstacle(b, b["id"]) for b in blockers))
+    result = Replanner(problem, budget=20.0, refine=False).replan(traj, 1, 100.0, update)
+    assert result.status is ReplanStatus.REPLANNED, result.tried
+    # three conflicts repaired in this call (MAX_REPAIRS), the fourth reported
+    assert [entry["outcome"] for entry in result.tried].count("ok") == 3
+    remaining = result.stats["remaining_conflict"]
+    assert remaining["time_to_conflict_s"] > 0.0
+    fourth = signed_distance(result.trajectory.states[:, :3], blockers[3])
+    k = int(np.searchsorted(result.trajectory.t, remaining["cp1_t"]))
+    # CP1 is the first sample of the first 0.8 m chord that comes within clearance
+    assert fourth[k] < raw["clearance"] + 0.8 and fourth[k:k + 10].min() < raw["clearance"]
+    for ob in [*raw["obstacles"], *blockers[:3]]:
+        assert signed_distance(result.trajectory.states[:, :3], ob).min() >= (
+            raw["clearance"] - 1e-6)

@@ -1,0 +1,126 @@
+"""RKP end to end: public scenarios pass the independent check, determinism, statuses."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+from rksp.planner.core.outcome import PlanStatus
+from rksp.planner.core.problem import PlanningProblem, ProblemRejection, build_problem
+from rksp.planner.core.scenario import builtin_scenario
+from rksp.planner.rkp.planner import RKPlanner, RKPSettings
+from rksp.planner.rkp.tree import GridIndex
+
+from tests.trajectory_check import check_trajectory
+
+
+def load(name: str) -> dict:
+    return builtin_scenario(name)
+
+
+def problem_of(raw: dict) -> PlanningProblem:
+    problem = build_problem(raw)
+    assert isinstance(problem, PlanningProblem), problem
+    return problem
+
+
+@pytest.mark.parametrize("name", ["open-water", "narrow-passage", "maze-like",
+                                  "unknown-static", "dynamic"])
+def test_public_scenario_plans_pass_independent_check(name: str) -> None:
+    raw = load(name)
+    result = RKPlanner(problem_of(raw), RKPSettings(seed=0, time_budget=120.0)).solve()
+    assert result.status is PlanStatus.EXACT, result.message
+    payload = result.to_json()
+    assert check_trajectory(payload["trajectory"], raw) == []
+    stats = payload["stats"]
+    assert stats["offspring_vertices"] >= len(payload["waypoints"]) >= 2
+    assert stats["path_length_m"] > np.linalg.norm(
+        np.subtract(raw["goal"]["position"], raw["start"]["position"])) - 2 * raw["goal"]["radius"]
+    assert stats["duration_s"] == pytest.approx(payload["trajectory"][-1]["t"])
+    first, last = payload["waypoints"][0], payload["waypoints"][-1]
+    assert first["position"] == raw["start"]["position"]
+    assert np.linalg.norm(np.subtract(last["position"], raw["goal"]["position"])) <= 10.0
+
+
+def test_same_seed_same_tree_and_path() -> None:
+    problem = problem_of(load("open-water"))
+    a = RKPlanner(problem, RKPSettings(seed=7)).solve()
+    b = RKPlanner(problem, RKPSettings(seed=7)).solve()
+    c = RKPlanner(problem, RKPSettings(seed=8)).solve()
+    assert a.stats["offspring_vertices"] == b.stats["offspring_vertices"]
+    assert a.trajectory is not None and b.trajectory is not None and c.trajectory is not None
+    assert np.array_equal(a.trajectory.states, b.trajectory.states)
+    assert len(a.tree_edges) == len(b.tree_edges)
+    assert all(np.array_equal(x, y) for x, y in zip(a.tree_edges, b.tree_edges, strict=True))
+    assert not np.array_equal(a.trajectory.states[-1], c.trajectory.states[-1])
+
+
+def test_iteration_cap_gives_approximate_never_success() -> None:
+    result = RKPlanner(problem_of(load("maze-like")), RKPSettings(max_iterations=5)).solve()
+    assert result.status is PlanStatus.APPROXIMATE
+    assert not result.status.is_success
+    assert "closest approach" in result.message
+    assert result.stats["termination"] == "iteration_cap"
+    assert result.stats["best_distance_to_goal_m"] > 10.0
+
+
+def test_timeout_when_no_edge_can_grow() -> None:
+    raw = load("open-water")
+    raw.update(bounds={"min": [0, 0, 0], "max": [6, 6, 6]}, obstacles=[])
+    raw["start"]["position"] = [3, 3, 3]
+    raw["goal"] = {"position": [4.5, 3, 3], "radius": 0.5}
+    result = RKPlanner(problem_of(raw), RKPSettings(max_iterations=20)).solve()
+    assert result.status is PlanStatus.TIMEOUT
+    assert result.trajectory is None
+
+
+def _with(raw: dict, path: list, value: object) -> dict:
+    out = copy.deepcopy(raw)
+    node = out
+    for key in path[:-1]:
+        node = node[key]
+    node[path[-1]] = value
+    return out
+
+
+@pytest.mark.parametrize(("path", "value", "status", "text"), [
+    (["start", "position"], [-5, 30, 10], PlanStatus.INVALID_START, "start.position"),
+    (["start", "position"], [200, 200, 12], PlanStatus.INVALID_START, "inside obstacle 's1'"),
+    (["start", "position"], [200, 231, 12], PlanStatus.INVALID_START, "within clearance"),
+    (["goal", "position"], [370, 370, 60], PlanStatus.INVALID_GOAL, "outside bounds"),
+    (["goal", "radius"], 0, PlanStatus.INVALID_PROBLEM, "goal.radius: must be positive"),
+    (["clearance"], -1, PlanStatus.INVALID_PROBLEM, "clearance: must be >= 0"),
+    (["obstacles", 0, "radius"], "big", PlanStatus.INVALID_PROBLEM, "obstacles[0].radius"),
+    (["obstacles", 1, "type"], "cone", PlanStatus.INVALID_PROBLEM, "obstacles[1].type"),
+    (["bounds", "max"], [400, 400], PlanStatus.INVALID_PROBLEM, "bounds.max"),
+    (["vehicle"], {"m": -3}, PlanStatus.INVALID_PROBLEM, "vehicle.m: must be positive"),
+    (["start", "pitch"], 0.5, PlanStatus.INVALID_START, "start.pitch"),
+    (["start", "speed"], float("nan"), PlanStatus.INVALID_PROBLEM, "start.speed: must be finite"),
+])
+def test_invalid_input_status_names_the_field(path: list, value: object, status: PlanStatus,
+                                              text: str) -> None:
+    rejection = build_problem(_with(load("open-water"), path, value))
+    assert isinstance(rejection, ProblemRejection)
+    assert rejection.status is status
+    assert text in rejection.message
+
+
+def test_missing_section_is_reported() -> None:
+    raw = load("open-water")
+    del raw["goal"]
+    rejection = build_problem(raw)
+    assert isinstance(rejection, ProblemRejection)
+    assert rejection.message == "goal: is required"
+
+
+def test_grid_index_matches_brute_force() -> None:
+    rng = np.random.default_rng(11)
+    index = GridIndex(30.0)
+    points = rng.uniform([0, 0, 0], [1000, 1000, 100], (2000, 3))
+    for p in points:
+        index.add(p)
+    for _ in range(100):
+        query = rng.uniform([-200, -200, -50], [1200, 1200, 150])
+        expected = np.argsort(np.linalg.norm(points - query, axis=1))[:8]
+        assert list(index.near(query, 8)) == list(expected)
