@@ -15,7 +15,9 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
+
 from rksp.dynamics.simulator import ClosedLoopSimulator
+from rksp.planner.core.deadline import Deadline
 from rksp.planner.core.problem import PlanningProblem, build_problem
 from rksp.planner.core.scenario import builtin_scenario
 from rksp.planner.rkp.planner import RKPlanner, RKPSettings
@@ -46,14 +48,14 @@ def main() -> None:
         sim = ClosedLoopSimulator(problem.vehicle)
         times, vertices, lengths, durations, solved = [], [], [], [], 0
         for seed in range(args.seeds):
-            settings = RKPSettings(seed=seed, time_budget=args.time_budget)
-            result = RKPlanner(problem, settings, sim).solve()
-            vertices.append(result.stats["offspring_vertices"])
-            if result.status.is_success:
+            result = RKPlanner(problem, RKPSettings(seed=seed), sim).solve(
+                Deadline.after(args.time_budget))
+            vertices.append(result.stats.vertices)
+            if result.status.is_success and result.stats.path is not None:
                 solved += 1
-                times.append(result.stats["planning_time_s"])
-                lengths.append(result.stats["path_length_m"])
-                durations.append(result.stats["duration_s"])
+                times.append(result.stats.planning_time_s)
+                lengths.append(result.stats.path.length_m)
+                durations.append(result.stats.path.duration_s)
         t50 = f"{np.median(times):7.2f}" if times else "      -"
         t90 = f"{np.percentile(times, 90):7.2f}" if times else "      -"
         table2 = TABLE2_VERTICES.get(name)

@@ -3,7 +3,7 @@
 The table is the single source of every coefficient's value, unit and
 source.  :class:`VehicleParameters` is what the model code reads; the docs
 page ``docs/parameters.md`` is rendered from the same table by running
-``python -m dynamics.parameters``.
+``python -m rksp.dynamics.parameters``.
 """
 
 from __future__ import annotations
@@ -14,10 +14,12 @@ import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import lru_cache
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
-TABLE_PATH = Path(__file__).with_name("vehicle.toml")
+#: the parameter table, package data of ``rksp.dynamics``
+TABLE = resources.files("rksp.dynamics").joinpath("vehicle.toml")
 
 
 class ParameterError(ValueError):
@@ -43,7 +45,7 @@ class TableRow:
 @lru_cache(maxsize=1)
 def table_rows() -> tuple[TableRow, ...]:
     """Read ``vehicle.toml`` into documented rows, in file order."""
-    with TABLE_PATH.open("rb") as handle:
+    with TABLE.open("rb") as handle:
         raw: dict[str, Any] = tomllib.load(handle)
     rows = []
     for group, entries in raw.items():
@@ -215,7 +217,7 @@ def render_markdown() -> str:
     lines = [
         "# Vehicle parameters",
         "",
-        "Rendered from `dynamics/vehicle.toml` by `python -m dynamics.parameters`;"
+        "Rendered from `dynamics/vehicle.toml` by `python -m rksp.dynamics.parameters`;"
         " do not edit by hand.",
         "",
         "| group | name | value | unit | source |",

@@ -1,33 +1,73 @@
-"""Termination conditions: a wall-time budget and an iteration cap."""
+"""The one form of "time left": a wall-clock deadline created once per request.
+
+A request's budget (s) becomes a :class:`Deadline` when the request starts;
+every stage (RKP, pruning, the OCP's build and solve, the certificate, LRK's
+methods) receives that deadline, or a sub-deadline of it, and asks it how much
+is left.  A sub-deadline never ends after its parent, so no stage can spend
+time its caller does not have.  Budgets are never turned back into new
+deadlines further down.
+"""
 
 from __future__ import annotations
 
+import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
+#: the clock of every deadline (monotonic, s)
+clock: Callable[[], float] = time.perf_counter
 
-@dataclass
-class Termination:
-    """Stops a planner after ``time_budget`` seconds or ``max_iterations`` iterations."""
 
-    time_budget: float
-    max_iterations: int
-    started: float = field(default_factory=time.perf_counter)
+@dataclass(frozen=True)
+class Deadline:
+    """A wall-clock instant ``at`` (``clock()`` s) by which a piece of work must end.
 
-    def __post_init__(self) -> None:
-        if self.time_budget <= 0.0:
-            raise ValueError("time_budget must be positive")
-        if self.max_iterations < 1:
-            raise ValueError("max_iterations must be >= 1")
+    Create one with :meth:`after` (a budget from now) or :meth:`never`; narrow it with
+    :meth:`within` (at most so many seconds more) or :meth:`share` (a fraction of what
+    is left).  ``started`` is when the root deadline was created, for elapsed times.
+    """
+
+    at: float
+    started: float = field(default_factory=lambda: clock())
+
+    @classmethod
+    def after(cls, budget: float) -> Deadline:
+        """The deadline ``budget`` s from now; ``ValueError`` unless the budget is positive
+        and finite (a misuse, not an outcome)."""
+        if not math.isfinite(budget) or budget <= 0.0:
+            raise ValueError(f"budget must be a positive number of seconds, got {budget!r}")
+        now = clock()
+        return cls(now + budget, now)
+
+    @classmethod
+    def never(cls) -> Deadline:
+        """A deadline that never passes (for work without a budget)."""
+        return cls(math.inf)
+
+    def remaining(self) -> float:
+        """Seconds left (0 once passed, ``inf`` for :meth:`never`)."""
+        return max(self.at - clock(), 0.0)
+
+    def expired(self) -> bool:
+        """True once the deadline has passed."""
+        return clock() >= self.at
 
     def elapsed(self) -> float:
-        """Seconds since the condition was created."""
-        return time.perf_counter() - self.started
+        """Seconds since the root deadline was created."""
+        return clock() - self.started
 
-    def reason(self, iteration: int) -> str | None:
-        """``"time_budget"`` or ``"iteration_cap"`` once reached, else None."""
-        if iteration >= self.max_iterations:
-            return "iteration_cap"
-        if self.elapsed() >= self.time_budget:
-            return "time_budget"
-        return None
+    def within(self, seconds: float | None) -> Deadline:
+        """This deadline, or ``seconds`` from now if that comes sooner (None: unchanged)."""
+        if seconds is None:
+            return self
+        return Deadline(min(self.at, clock() + max(seconds, 0.0)), self.started)
+
+    def share(self, fraction: float) -> Deadline:
+        """A sub-deadline after ``fraction`` (0-1) of the time left now."""
+        if not 0.0 <= fraction <= 1.0:
+            raise ValueError(f"fraction must be within [0, 1], got {fraction!r}")
+        if math.isinf(self.at):
+            return self
+        now = clock()
+        return Deadline(min(self.at, now + fraction * max(self.at - now, 0.0)), self.started)

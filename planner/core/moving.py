@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+
 from rksp.planner.core.scenario import Obstacle
 
 #: uncertainty growth of a predicted obstacle (m per s of prediction)

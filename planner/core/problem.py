@@ -1,8 +1,9 @@
 """The planning problem: a scenario made ready to plan, and its validation.
 
 :func:`build_problem` turns a decoded scenario into a :class:`PlanningProblem`
-or a :class:`ProblemRejection` (status + message naming the field); it never
-raises on bad input.
+or a :class:`~rksp.planner.core.outcome.Rejection` (status, field and reason);
+it never raises on bad input.  The problem's :class:`Goal` is the region a
+plan must end in (OMPL's goal region), optionally with a heading.
 """
 
 from __future__ import annotations
@@ -12,11 +13,42 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+
 from rksp.dynamics.parameters import ParameterError, VehicleParameters
 from rksp.dynamics.state import NX, PSI, THETA, U
-from rksp.planner.core.outcome import PlanStatus
+from rksp.planner.core.outcome import PlanStatus, Rejection
 from rksp.planner.core.scenario import Scenario, ScenarioError, parse_scenario
 from rksp.planner.core.validity import ValidityChecker
+
+
+@dataclass(frozen=True)
+class Goal:
+    """A ball (``position`` m, ``radius`` m) to end in; with a ``heading`` (rad), the
+    vehicle's yaw must also be within ``heading_tolerance`` (rad) of it there."""
+
+    position: np.ndarray
+    radius: float
+    heading: float | None = None
+    heading_tolerance: float = 0.8
+
+    def reached(self, states: np.ndarray) -> np.ndarray:
+        """Per state (N, >= 6), whether it is in the goal (position and heading)."""
+        inside = np.linalg.norm(states[:, :3] - self.position, axis=1) <= self.radius
+        if self.heading is not None:
+            off = np.angle(np.exp(1j * (states[:, PSI] - self.heading)))
+            inside &= np.abs(off) <= self.heading_tolerance
+        return inside
+
+    def contains(self, position: np.ndarray) -> bool:
+        """Whether ``position`` (3) m lies in the goal ball (heading not considered)."""
+        return bool(np.linalg.norm(position[:3] - self.position) <= self.radius)
+
+    def approach_point(self, distance: float) -> np.ndarray | None:
+        """The point ``distance`` m before the goal along its heading (None without one)."""
+        if self.heading is None:
+            return None
+        return self.position - distance * np.array([np.cos(self.heading),
+                                                    np.sin(self.heading), 0.0])
 
 
 @dataclass(frozen=True)
@@ -29,22 +61,9 @@ class PlanningProblem:
     checker: ValidityChecker
 
     @property
-    def goal(self) -> np.ndarray:
-        """Goal position (m)."""
-        return self.scenario.goal_position
-
-    @property
-    def goal_radius(self) -> float:
-        """Goal ball radius (m)."""
-        return self.scenario.goal_radius
-
-
-@dataclass(frozen=True)
-class ProblemRejection:
-    """Why a request cannot be planned: a status and a message naming the field."""
-
-    status: PlanStatus
-    message: str
+    def goal(self) -> Goal:
+        """The scenario's goal ball (no heading)."""
+        return Goal(self.scenario.goal_position, self.scenario.goal_radius)
 
 
 def _start_state(scenario: Scenario) -> np.ndarray:
@@ -54,39 +73,41 @@ def _start_state(scenario: Scenario) -> np.ndarray:
     return x
 
 
-def _point_problem(field: str, point: np.ndarray, checker: ValidityChecker) -> str | None:
+def _point_problem(point: np.ndarray, checker: ValidityChecker) -> str | None:
     if not checker.in_bounds(point)[0]:
-        return f"{field}: {np.round(point, 3).tolist()} is outside bounds"
+        return f"{np.round(point, 3).tolist()} is outside bounds"
     if not checker.point_valid(point):
         distance = checker.distance(point)
         nearest = checker.nearest_obstacle(point)
         if distance <= 0.0:
-            return f"{field}: inside obstacle {nearest!r}"
-        return (f"{field}: within clearance {checker.clearance:g} m of obstacle"
+            return f"inside obstacle {nearest!r}"
+        return (f"within clearance {checker.clearance:g} m of obstacle"
                 f" {nearest!r} (distance {distance:.3f} m)")
     return None
 
 
-def build_problem(raw: Mapping[str, Any] | Scenario) -> PlanningProblem | ProblemRejection:
-    """Validate a scenario (decoded JSON or parsed) and build the problem."""
+def build_problem(raw: Mapping[str, Any] | Scenario) -> PlanningProblem | Rejection:
+    """Validate a scenario (decoded JSON or parsed) and build the problem, or say which
+    field is wrong and why (status ``INVALID_PROBLEM``, ``INVALID_START`` or
+    ``INVALID_GOAL``)."""
     try:
         scenario = raw if isinstance(raw, Scenario) else parse_scenario(raw)
     except ScenarioError as err:
-        return ProblemRejection(PlanStatus.INVALID_PROBLEM, str(err))
+        return Rejection(err.reason, PlanStatus.INVALID_PROBLEM, err.path)
     try:
         vehicle = VehicleParameters.default().with_overrides(scenario.vehicle)
     except ParameterError as err:
-        return ProblemRejection(PlanStatus.INVALID_PROBLEM, str(err))
+        return Rejection(err.reason, PlanStatus.INVALID_PROBLEM, f"vehicle.{err.field}")
     if abs(scenario.start_pitch) > vehicle.pitch_cmd_max:
-        return ProblemRejection(PlanStatus.INVALID_START,
-                                f"start.pitch: |{scenario.start_pitch:g}| rad exceeds the"
-                                f" pitch limit {vehicle.pitch_cmd_max:.4f} rad")
+        return Rejection(f"|{scenario.start_pitch:g}| rad exceeds the pitch limit"
+                         f" {vehicle.pitch_cmd_max:.4f} rad", PlanStatus.INVALID_START,
+                         "start.pitch")
     checker = ValidityChecker(scenario.obstacles, scenario.clearance, scenario.bounds_min,
                               scenario.bounds_max)
-    reason = _point_problem("start.position", scenario.start_position, checker)
+    reason = _point_problem(scenario.start_position, checker)
     if reason:
-        return ProblemRejection(PlanStatus.INVALID_START, reason)
-    reason = _point_problem("goal.position", scenario.goal_position, checker)
+        return Rejection(reason, PlanStatus.INVALID_START, "start.position")
+    reason = _point_problem(scenario.goal_position, checker)
     if reason:
-        return ProblemRejection(PlanStatus.INVALID_GOAL, reason)
+        return Rejection(reason, PlanStatus.INVALID_GOAL, "goal.position")
     return PlanningProblem(scenario, vehicle, _start_state(scenario), checker)

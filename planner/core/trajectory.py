@@ -1,18 +1,27 @@
-"""Planner output: trajectory, waypoints, statistics, in the shared JSON format."""
+"""What stages hand on: trajectories, waypoints, path figures; and their JSON form.
+
+:func:`json_value` is the one place where a result or its figures become
+JSON: dataclasses become objects (fields in order), enums their values,
+numpy values plain numbers and lists, a trajectory the shared format's
+samples and waypoints their objects; a field whose metadata says
+``json=False`` (a plot's tree, a simulator state) is left out.
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import dataclasses
+import enum
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from rksp.planner.core.outcome import PlanStatus
 
 
 @dataclass(frozen=True)
 class Trajectory:
     """Time-stamped states and controls; ``controls[k]`` is held over
-    ``[t[k], t[k+1])`` (zero-order hold), the last one after the end."""
+    ``[t[k], t[k+1])`` (zero-order hold), the last one after the end.  The shared
+    format's samples (:meth:`to_samples`) are its JSON form."""
 
     t: np.ndarray          # (N,) s
     states: np.ndarray     # (N, 12)
@@ -70,23 +79,36 @@ class Waypoints:
 
 
 @dataclass(frozen=True)
-class PlanResult:
-    """The outcome of a planning call.  ``trajectory`` is present for EXACT and
-    APPROXIMATE; ``tree_edges`` holds the tree's branches (positions) for plots."""
+class PathFigures:
+    """Duration (s), length (m) and, where it has them, waypoint count of a path."""
 
-    status: PlanStatus
-    message: str
-    trajectory: Trajectory | None = None
-    waypoints: Waypoints | None = None
-    stats: dict[str, Any] = field(default_factory=dict)
-    tree_edges: tuple[np.ndarray, ...] = ()
+    duration_s: float
+    length_m: float
+    waypoints: int | None = None
 
-    def to_json(self) -> dict[str, Any]:
-        """``{"status", "message", "trajectory", "waypoints", "stats"}``."""
-        return {
-            "status": self.status.value,
-            "message": self.message,
-            "trajectory": self.trajectory.to_samples() if self.trajectory else [],
-            "waypoints": self.waypoints.to_list() if self.waypoints else [],
-            "stats": self.stats,
-        }
+    @classmethod
+    def of(cls, trajectory: Trajectory, waypoints: int | None = None) -> PathFigures:
+        """The figures of ``trajectory`` (rounded to mm and ms)."""
+        return cls(round(trajectory.duration, 3), round(trajectory.length, 3), waypoints)
+
+
+def json_value(value: Any) -> Any:
+    """``value`` as plain JSON data (see the module docstring)."""
+    if isinstance(value, Trajectory):
+        return value.to_samples()
+    if isinstance(value, Waypoints):
+        return value.to_list()
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: json_value(getattr(value, f.name)) for f in dataclasses.fields(value)
+                if f.metadata.get("json", True)}
+    if isinstance(value, enum.Enum):
+        return value.value
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, dict):
+        return {str(k): json_value(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [json_value(v) for v in value]
+    return value

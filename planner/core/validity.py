@@ -23,6 +23,7 @@ from collections.abc import Sequence
 
 import fcl
 import numpy as np
+
 from rksp.planner.core.scenario import Obstacle
 
 #: chord of the fine swept-path check (m)

@@ -16,15 +16,15 @@ still covers ``min_fraction`` of the step.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+
 from rksp.dynamics.autopilot import limit_heading_command
 from rksp.dynamics.simulator import ClosedLoopSimulator
 from rksp.dynamics.state import PSI, THETA
-from rksp.planner.core.moving import MovingObstacle, first_conflict
-from rksp.planner.core.validity import ValidityChecker
+from rksp.planner.core.problem import Goal
+from rksp.planner.rkp.motion import MotionValidator
 from rksp.planner.rkp.tree import Edge
 
 
@@ -38,26 +38,24 @@ class SteerResult:
 
 
 class Steer:
-    """Closed-loop steer function over one simulator and one validity checker.
+    """Closed-loop steer function over one simulator, one motion validator and a goal.
 
     Parameters
     ----------
     step : the paper's Delta q (m), the Euclidean length of a full edge.
+    depth_margin : m the depth command keeps inside the bounds.
+    backoff : s an edge is cut before its first violation.
+    min_fraction : share of the step a cut edge must still cover to be kept.
     """
 
-    def __init__(self, sim: ClosedLoopSimulator, checker: ValidityChecker, step: float,
-                 goal: np.ndarray, goal_radius: float, depth_margin: float = 2.0,
-                 goal_heading: float | None = None, heading_tolerance: float = 0.8,
-                 moving: Sequence[MovingObstacle] = (),
-                 backoff: float = 3.0, min_fraction: float = 0.25) -> None:
+    def __init__(self, sim: ClosedLoopSimulator, motion: MotionValidator, step: float,
+                 goal: Goal, depth_margin: float = 2.0, backoff: float = 3.0,
+                 min_fraction: float = 0.25) -> None:
         self.sim = sim
-        self.checker = checker
+        self.motion = motion
         self.step = step
-        self.goal = np.asarray(goal, dtype=float)
-        self.goal_radius = goal_radius
-        self.goal_heading = goal_heading
-        self.moving = tuple(moving)
-        self.heading_tolerance = heading_tolerance
+        self.goal = goal
+        checker = motion.checker
         self.speed = sim.params.cruise_speed
         self.n_steps = math.ceil(1.1 * step / (self.speed * sim.dt))
         self.backoff_steps = round(backoff / sim.dt)
@@ -86,20 +84,16 @@ class Steer:
                            > self.sim.params.pitch_cmd_max)[0]
         if len(steep):
             end = int(steep[0]) - 1 - self.backoff_steps
-        if end >= 1 and (valid := self.checker.valid_prefix(positions[:end + 1])) < end + 1:
+        if end >= 1 and (valid := self.motion.static_prefix(positions[:end + 1])) < end + 1:
             end = valid - 1 - self.backoff_steps
-        if end >= 1 and self.moving:
-            meet = first_conflict(t_start + roll.t[:end + 1], positions[:end + 1], self.moving,
-                                  self.checker.clearance)
+        if end >= 1:
+            meet = self.motion.first_moving_conflict(t_start + roll.t[:end + 1],
+                                                     positions[:end + 1])
             if meet is not None:
-                end = meet.first - 1 - self.backoff_steps
+                end = meet - 1 - self.backoff_steps
         if end < 1 or travelled[end] < self.min_fraction * min(self.step, travelled.max()):
             return SteerResult(None, False)
-        arrived = np.linalg.norm(positions[:end + 1] - self.goal, axis=1) <= self.goal_radius
-        if self.goal_heading is not None:
-            off = np.angle(np.exp(1j * (roll.states[:end + 1, PSI] - self.goal_heading)))
-            arrived &= np.abs(off) <= self.heading_tolerance
-        inside = np.nonzero(arrived)[0]
+        inside = np.nonzero(self.goal.reached(roll.states[:end + 1]))[0]
         reached = len(inside) > 0
         if reached:
             end = max(int(inside[0]), 1)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from rksp.planner.core.scenario import parse_obstacle
 from rksp.planner.core.validity import ValidityChecker
 

@@ -6,12 +6,14 @@ import copy
 
 import numpy as np
 import pytest
-from rksp.planner.core.outcome import PlanStatus
-from rksp.planner.core.problem import PlanningProblem, ProblemRejection, build_problem
-from rksp.planner.core.scenario import builtin_scenario
-from rksp.planner.rkp.planner import RKPlanner, RKPSettings
-from rksp.planner.rkp.tree import GridIndex
 
+from rksp.planner.core.deadline import Deadline
+from rksp.planner.core.outcome import PlanStatus, Rejection
+from rksp.planner.core.problem import PlanningProblem, build_problem
+from rksp.planner.core.scenario import builtin_scenario
+from rksp.planner.core.trajectory import json_value
+from rksp.planner.rkp.planner import RKPlanner, RKPSettings, StopReason
+from rksp.planner.rkp.tree import GridIndex
 from tests.trajectory_check import check_trajectory
 
 
@@ -29,15 +31,18 @@ def problem_of(raw: dict) -> PlanningProblem:
                                   "unknown-static", "dynamic"])
 def test_public_scenario_plans_pass_independent_check(name: str) -> None:
     raw = load(name)
-    result = RKPlanner(problem_of(raw), RKPSettings(seed=0, time_budget=120.0)).solve()
+    result = RKPlanner(problem_of(raw), RKPSettings(seed=0)).solve(Deadline.after(120.0))
     assert result.status is PlanStatus.EXACT, result.message
-    payload = result.to_json()
+    payload = json_value(result)
+    assert "tree_edges" not in payload
     assert check_trajectory(payload["trajectory"], raw) == []
     stats = payload["stats"]
-    assert stats["offspring_vertices"] >= len(payload["waypoints"]) >= 2
-    assert stats["path_length_m"] > np.linalg.norm(
+    assert stats["termination"] == "GOAL_REACHED"
+    assert stats["vertices"] >= len(payload["waypoints"]) >= 2
+    assert stats["path"]["waypoints"] == len(payload["waypoints"])
+    assert stats["path"]["length_m"] > np.linalg.norm(
         np.subtract(raw["goal"]["position"], raw["start"]["position"])) - 2 * raw["goal"]["radius"]
-    assert stats["duration_s"] == pytest.approx(payload["trajectory"][-1]["t"])
+    assert stats["path"]["duration_s"] == pytest.approx(payload["trajectory"][-1]["t"])
     first, last = payload["waypoints"][0], payload["waypoints"][-1]
     assert first["position"] == raw["start"]["position"]
     assert np.linalg.norm(np.subtract(last["position"], raw["goal"]["position"])) <= 10.0
@@ -45,10 +50,10 @@ def test_public_scenario_plans_pass_independent_check(name: str) -> None:
 
 def test_same_seed_same_tree_and_path() -> None:
     problem = problem_of(load("open-water"))
-    a = RKPlanner(problem, RKPSettings(seed=7)).solve()
-    b = RKPlanner(problem, RKPSettings(seed=7)).solve()
-    c = RKPlanner(problem, RKPSettings(seed=8)).solve()
-    assert a.stats["offspring_vertices"] == b.stats["offspring_vertices"]
+    a = RKPlanner(problem, RKPSettings(seed=7)).solve(Deadline.after(30.0))
+    b = RKPlanner(problem, RKPSettings(seed=7)).solve(Deadline.after(30.0))
+    c = RKPlanner(problem, RKPSettings(seed=8)).solve(Deadline.after(30.0))
+    assert a.stats.vertices == b.stats.vertices
     assert a.trajectory is not None and b.trajectory is not None and c.trajectory is not None
     assert np.array_equal(a.trajectory.states, b.trajectory.states)
     assert len(a.tree_edges) == len(b.tree_edges)
@@ -57,12 +62,22 @@ def test_same_seed_same_tree_and_path() -> None:
 
 
 def test_iteration_cap_gives_approximate_never_success() -> None:
-    result = RKPlanner(problem_of(load("maze-like")), RKPSettings(max_iterations=5)).solve()
+    result = RKPlanner(problem_of(load("maze-like")), RKPSettings(max_iterations=5)).solve(
+        Deadline.after(30.0))
     assert result.status is PlanStatus.APPROXIMATE
     assert not result.status.is_success
     assert "closest approach" in result.message
-    assert result.stats["termination"] == "iteration_cap"
-    assert result.stats["best_distance_to_goal_m"] > 10.0
+    assert result.stats.termination is StopReason.ITERATION_CAP
+    assert result.stats.iterations == 5
+    assert result.stats.best_distance_to_goal_m > 10.0
+
+
+def test_passed_deadline_stops_the_tree_before_it_grows() -> None:
+    result = RKPlanner(problem_of(load("maze-like"))).solve(Deadline(at=0.0))
+    assert result.status is PlanStatus.TIMEOUT
+    assert result.stats.termination is StopReason.TIME_BUDGET
+    assert result.stats.iterations == 0 and result.stats.vertices == 1
+    assert result.trajectory is None and result.stats.path is None
 
 
 def test_timeout_when_no_edge_can_grow() -> None:
@@ -70,7 +85,8 @@ def test_timeout_when_no_edge_can_grow() -> None:
     raw.update(bounds={"min": [0, 0, 0], "max": [6, 6, 6]}, obstacles=[])
     raw["start"]["position"] = [3, 3, 3]
     raw["goal"] = {"position": [4.5, 3, 3], "radius": 0.5}
-    result = RKPlanner(problem_of(raw), RKPSettings(max_iterations=20)).solve()
+    result = RKPlanner(problem_of(raw), RKPSettings(max_iterations=20)).solve(
+        Deadline.after(30.0))
     assert result.status is PlanStatus.TIMEOUT
     assert result.trajectory is None
 
@@ -101,17 +117,19 @@ def _with(raw: dict, path: list, value: object) -> dict:
 def test_invalid_input_status_names_the_field(path: list, value: object, status: PlanStatus,
                                               text: str) -> None:
     rejection = build_problem(_with(load("open-water"), path, value))
-    assert isinstance(rejection, ProblemRejection)
+    assert isinstance(rejection, Rejection)
     assert rejection.status is status
     assert text in rejection.message
+    assert rejection.field is not None and rejection.message.startswith(rejection.field)
 
 
 def test_missing_section_is_reported() -> None:
     raw = load("open-water")
     del raw["goal"]
     rejection = build_problem(raw)
-    assert isinstance(rejection, ProblemRejection)
+    assert isinstance(rejection, Rejection)
     assert rejection.message == "goal: is required"
+    assert (rejection.field, rejection.reason) == ("goal", "is required")
 
 
 def test_grid_index_matches_brute_force() -> None:
