@@ -19,6 +19,7 @@ import time
 from collections.abc import Callable
 
 import numpy as np
+
 from rksp.dynamics import reference_numpy
 from rksp.dynamics.maneuvers import cruise_state
 from rksp.dynamics.simulator import ClosedLoopSimulator

@@ -19,15 +19,15 @@ from __future__ import annotations
 
 import argparse
 from collections import defaultdict
-from typing import Any
 
 import numpy as np
-from rksp.mission.flight import InProcessPlanner, MissionResult, fly_mission
-from rksp.planner.core.moving import MovingObstacle, space_time_gaps
-from rksp.planner.core.problem import PlanningProblem
-from rksp.planner.core.validity import ValidityChecker
 
 from bench.rkp import _load
+from rksp.mission.flight import MissionResult, MissionStatus, fly_mission
+from rksp.mission.interface import InProcessPlanner
+from rksp.planner.core.problem import PlanningProblem
+from rksp.planner.core.validity import MovingObstacle, ValidityChecker, space_time_gaps
+from rksp.planner.lrk.update import SectionRefinement
 
 
 def collision_free(problem: PlanningProblem, mission: MissionResult) -> bool:
@@ -59,18 +59,18 @@ def _table(title: str, table: dict[str, list[float]]) -> None:
     print()
 
 
-def _refinements(entries: list[dict[str, Any]]) -> None:
-    done = [e for e in entries if "nodes" in e]
-    accepted = [e for e in done if e["accepted"]]
+def _refinements(entries: list[SectionRefinement]) -> None:
+    done = [e for e in entries if e.solve_ms is not None]
+    accepted = [e for e in done if e.status.is_refined and e.after_s is not None]
     reasons: dict[str, int] = defaultdict(int)
     for e in entries:
-        if not e["accepted"]:
-            reasons[e["reason"]] += 1
+        if not e.status.is_refined:
+            reasons[f"{e.status.value}: {e.reason}"] += 1
     print(f"section refinement: {len(entries)} sections, {len(done)} solved by IPOPT,"
           f" {len(accepted)} accepted")
     if accepted:
-        ratio = np.array([e["after_s"] / e["before_s"] for e in accepted])
-        solve = np.array([e["solve_ms"] for e in done])
+        ratio = np.array([e.after_s / e.before_s for e in accepted if e.after_s is not None])
+        solve = np.array([e.solve_ms for e in done if e.solve_ms is not None])
         print(f"  refined/unrefined section duration: median {np.median(ratio):.3f},"
               f" max {ratio.max():.3f}; IPOPT solve p50 {np.median(solve):.0f} ms,"
               f" p95 {np.percentile(solve, 95):.0f} ms")
@@ -89,7 +89,7 @@ def main() -> None:
     call_ms: dict[str, list[float]] = defaultdict(list)
     by_trigger: dict[str, list[float]] = defaultdict(list)
     outcomes: dict[str, int] = defaultdict(int)
-    refinements: list[dict[str, Any]] = []
+    refinements: list[SectionRefinement] = []
     per_run: list[float] = []
     for run in range(args.repeat):
         first = len(plan_ms["local_kinodynamic_planning"])
@@ -99,22 +99,22 @@ def main() -> None:
             for seed in range(args.seeds):
                 planner = InProcessPlanner(problem, replan_budget=args.budget, refine=refine)
                 mission = fly_mission(problem, planner, seed)
-                ok = mission.status == "REACHED"
+                ok = mission.status is MissionStatus.REACHED
                 clear = ok and collision_free(problem, mission)
                 reached += ok
                 safe += clear
                 for r in mission.replans:
-                    method = r["method"] or "check only (STILL_VALID)"
-                    call_ms[method].append(r["latency_ms"])
-                    if "plan_ms" in r:
-                        plan_ms[method].append(r["plan_ms"])
-                    by_trigger[_kind(r["trigger"])].append(r["latency_ms"])
-                    outcomes[f"{method}: {r['status']}"] += 1
-                    if "refinement" in r:
-                        refinements.append(r["refinement"])
-                print(f"run {run} {name:15} seed {seed}: {mission.status:11} collision-free"
-                      f" {clear}, {len(mission.replans)} re-plan calls"
-                      + (f" ({mission.stats['reason']})" if "reason" in mission.stats else ""),
+                    method = r.method.value if r.method else "check only (STILL_VALID)"
+                    call_ms[method].append(r.latency_ms)
+                    if r.plan_ms is not None:
+                        plan_ms[method].append(r.plan_ms)
+                    by_trigger[_kind(r.trigger)].append(r.latency_ms)
+                    outcomes[f"{method}: {r.status.value}"] += 1
+                    if r.refinement is not None:
+                        refinements.append(r.refinement)
+                print(f"run {run} {name:15} seed {seed}: {mission.status.value:11}"
+                      f" collision-free {clear}, {len(mission.replans)} re-plan calls"
+                      + (f" ({mission.stats.reason})" if mission.stats.reason else ""),
                       flush=True)
             print(f"run {run} {name}: {safe}/{args.seeds} missions reached the goal"
                   f" collision-free ({reached} reached)\n")

@@ -3,10 +3,11 @@
 Run: ``.venv/bin/python -m bench.npo`` (``--seeds 10 --time-budget 60``).
 
 Prints per scenario and seed: duration and length of the RKP, pruned and
-refined paths, IPOPT iterations and status, build and solve time, and
-acceptance; then the summary against the goals of issue 4: refined duration
-<= 0.8 x RKP on maze-like and narrow-passage, median solve time < 3 s, >= 95 %
-of refinements accepted.
+refined paths, IPOPT iterations and return status, build and solve time, and
+acceptance (with the refinement status and reason when not refined); then
+the summary against the goals of issue 4: refined duration <= 0.8 x RKP on
+maze-like and narrow-passage, median solve time < 3 s, >= 95 % of
+refinements accepted.
 """
 
 from __future__ import annotations
@@ -14,13 +15,39 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
-from rksp.dynamics.simulator import ClosedLoopSimulator
-from rksp.planner.pipeline import plan
-from rksp.planner.rkp.planner import RKPSettings
 
 from bench.rkp import _load
+from rksp.dynamics.simulator import ClosedLoopSimulator
+from rksp.planner.core.deadline import Deadline
+from rksp.planner.core.outcome import RefineStatus
+from rksp.planner.core.trajectory import PathFigures
+from rksp.planner.pipeline import PlanStats, plan
+from rksp.planner.rkp.planner import RKPSettings
 
 STATIC = ("open-water", "narrow-passage", "maze-like", "unknown-static")
+
+
+def _cell(value: float | int | None, spec: str) -> str:
+    """``value`` formatted by ``spec``, or nan (right-aligned alike) when absent."""
+    if value is None:
+        width = "".join(c for c in spec.split(".")[0] if c.isdigit())
+        return f"{'nan':>{width}}"
+    return format(value, spec)
+
+
+def _row(name: str, seed: int, st: PlanStats) -> str:
+    """One table row of a refinement attempt."""
+    ref, timings = st.refinement, st.timings
+    rkp = st.rkp_path or PathFigures(float("nan"), float("nan"))
+    pruned = st.pruned or PathFigures(float("nan"), float("nan"))
+    refined = st.refined or PathFigures(float("nan"), float("nan"))
+    accepted = ref.status.is_refined
+    return (f"{name:15} {seed:>4} {rkp.duration_s:7.0f} {pruned.duration_s:8.0f}"
+            f" {refined.duration_s:9.0f} {rkp.length_m:7.0f} {pruned.length_m:8.0f}"
+            f" {refined.length_m:9.0f} {_cell(ref.ipopt_iterations, '5d')}"
+            f" {_cell(timings.build_s, '7.2f')} {_cell(timings.solve_s, '7.2f')}"
+            f"  {accepted} / {ref.ipopt_return}"
+            + ("" if accepted else f" ({ref.status.value}: {ref.reason})"))
 
 
 def main() -> None:
@@ -33,31 +60,25 @@ def main() -> None:
           f" {'rkp m':>7} {'pruned m':>8} {'refined m':>9} {'iter':>5} {'build s':>7}"
           f" {'solve s':>7}  accepted / status")
     ratios: dict[str, list[float]] = {}
-    solves, accepted, total = [], 0, 0
+    solves: list[float] = []
+    accepted, total = 0, 0
     for name in args.scenarios.split(","):
         problem = _load(name)
         sim = ClosedLoopSimulator(problem.vehicle)
         for seed in range(args.seeds):
-            result = plan(problem, RKPSettings(seed=seed, time_budget=args.time_budget), True, sim)
+            result = plan(problem, RKPSettings(seed=seed), Deadline.after(args.time_budget),
+                          True, sim)
             st = result.stats
-            if "refinement" not in st:
+            if result.refinement is RefineStatus.NO_PATH:
                 print(f"{name:15} {seed:>4}  RKP {result.status.value}: {result.message}")
                 continue
-            ref = st["refinement"]
             total += 1
-            accepted += bool(ref["accepted"])
-            solves.append(st["timings"]["solve_s"])
-            refined = st.get("refined", {})
-            if refined:
-                ratios.setdefault(name, []).append(refined["duration_s"] / st["rkp"]["duration_s"])
-            refined_s = refined.get("duration_s", float("nan"))
-            print(f"{name:15} {seed:>4} {st['rkp']['duration_s']:7.0f}"
-                  f" {st['pruned']['duration_s']:8.0f} {refined_s:9.0f}"
-                  f" {st['rkp']['length_m']:7.0f} {st['pruned']['length_m']:8.0f}"
-                  f" {refined.get('length_m', float('nan')):9.0f} {ref['ipopt_iterations']:5d}"
-                  f" {st['timings']['build_s']:7.2f} {st['timings']['solve_s']:7.2f}"
-                  f"  {ref['accepted']} / {ref['ipopt_status']}"
-                  + ("" if ref["accepted"] else f" ({ref['reason']})"), flush=True)
+            accepted += result.refinement.is_refined
+            if st.timings.solve_s is not None:
+                solves.append(st.timings.solve_s)
+            if st.refined is not None and st.rkp_path is not None:
+                ratios.setdefault(name, []).append(st.refined.duration_s / st.rkp_path.duration_s)
+            print(_row(name, seed, st), flush=True)
     print()
     for name, values in ratios.items():
         print(f"{name:15} refined / RKP duration: median {np.median(values):.3f},"

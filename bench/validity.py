@@ -11,6 +11,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+
 from rksp.planner.core.scenario import parse_obstacle
 from rksp.planner.core.validity import ValidityChecker
 

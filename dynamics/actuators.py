@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 
 import casadi as ca
+
 from rksp.dynamics.parameters import VehicleParameters
 from rksp.dynamics.state import Expr
 

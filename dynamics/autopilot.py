@@ -23,8 +23,10 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+
+from rksp.dynamics.model import euler_rates
 from rksp.dynamics.parameters import VehicleParameters
-from rksp.dynamics.state import Expr
+from rksp.dynamics.state import PHI, PSI, THETA, Expr, Q, R, U, V, W, Z
 
 #: integrator states of the autopilot: yaw-rate, pitch-rate, depth and speed errors
 N_INTEGRATORS = 4
@@ -90,10 +92,9 @@ def autopilot(x: Expr, integrators: Expr, reference: Expr, dt: float, p: Vehicle
     command : ``[rudder (rad), elevator (rad), thrust (N)]`` before actuator dynamics.
     integrators_next : (4).
     """
-    phi, theta, psi = x[3], x[4], x[5]
-    u, v, w, q, r = x[6], x[7], x[8], x[10], x[11]
-    psi_rate = (ca.sin(phi) * q + ca.cos(phi) * r) / ca.cos(theta)
-    theta_rate = ca.cos(phi) * q - ca.sin(phi) * r
+    phi, theta, psi = x[PHI], x[THETA], x[PSI]
+    u, v, w, q, r = x[U], x[V], x[W], x[Q], x[R]
+    theta_rate, psi_rate = euler_rates(phi, theta, q, r)
     psi_cmd, z_cmd, u_cmd = reference[0], reference[1], reference[2]
     g = gains
 
@@ -102,7 +103,7 @@ def autopilot(x: Expr, integrators: Expr, reference: Expr, dt: float, p: Vehicle
     rudder_neg, i_r = _pi_with_clamping(psi_rate_ref - psi_rate, integrators[0],
                                         g.k_r, g.k_ri, p.fin_max, dt)
 
-    depth_error = z_cmd - x[2]
+    depth_error = z_cmd - x[Z]
     # the reference stays pitch_margin inside the limit, so the pitch loop's small
     # overshoot keeps the actual pitch within +-pitch_cmd_max
     pitch_ref_neg, i_z = _pi_with_clamping(depth_error, integrators[2], g.k_z,

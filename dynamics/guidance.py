@@ -9,6 +9,7 @@ path is followed through waypoints (NPO pruning, mission simulation).
 from __future__ import annotations
 
 import casadi as ca
+
 from rksp.dynamics.autopilot import wrap_angle
 from rksp.dynamics.parameters import VehicleParameters
 from rksp.dynamics.state import PSI, Expr

@@ -9,7 +9,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from rksp.dynamics.autopilot import limit_heading_command
+from rksp.dynamics.model import euler_rates
 from rksp.dynamics.simulator import ClosedLoopSimulator, Rollout
 from rksp.dynamics.state import NX, PHI, PSI, THETA, Q, R, U, Z
 
@@ -21,12 +23,10 @@ def cruise_state(depth: float, speed: float, heading: float = 0.0) -> np.ndarray
     return x
 
 
-def euler_rates(states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Pitch and yaw Euler-angle rates (rad/s) of states (N, 12), from eq. (5)."""
-    phi, theta, q, r = states[:, PHI], states[:, THETA], states[:, Q], states[:, R]
-    theta_rate = np.cos(phi) * q - np.sin(phi) * r
-    psi_rate = (np.sin(phi) * q + np.cos(phi) * r) / np.cos(theta)
-    return theta_rate, psi_rate
+def _euler_rates(states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Pitch and yaw Euler-angle rates (rad/s) of states (N, 12)
+    (:func:`rksp.dynamics.model.euler_rates`)."""
+    return euler_rates(states[:, PHI], states[:, THETA], states[:, Q], states[:, R])
 
 
 def fit_circle(xy: np.ndarray) -> tuple[float, float, float]:
@@ -50,7 +50,7 @@ class TurningCircle:
 def _steady_turn(states: np.ndarray) -> TurningCircle:
     steady = states[len(states) // 2:]
     _, _, radius = fit_circle(steady[:, :2])
-    _, psi_rate = euler_rates(steady)
+    _, psi_rate = _euler_rates(steady)
     return TurningCircle(radius, float(steady[:, U].mean()), float(psi_rate.mean()), states)
 
 
@@ -105,7 +105,7 @@ def _step_response(roll: Rollout, signal: np.ndarray, start: float, target: floa
         settling = float("inf")
     else:
         settling = float(roll.t[outside[-1] + 1])
-    theta_rate, psi_rate = euler_rates(roll.states)
+    theta_rate, psi_rate = _euler_rates(roll.states)
     return StepResponse(roll, target, step, overshoot, settling,
                         float(np.abs(psi_rate).max()), float(np.abs(theta_rate).max()),
                         float(np.abs(roll.states[:, THETA]).max()),

@@ -22,6 +22,7 @@ from functools import lru_cache
 
 import casadi as ca
 import numpy as np
+
 from rksp.dynamics.parameters import VehicleParameters
 from rksp.dynamics.state import NU, NX, Expr
 
@@ -47,6 +48,29 @@ def J2(phi: Expr, theta: Expr) -> Expr:
         ca.horzcat(0, cf, -sf),
         ca.horzcat(0, sf / ct, cf / ct),
     )
+
+
+def euler_rates(phi: Expr, theta: Expr, q: Expr, r: Expr) -> tuple[Expr, Expr]:
+    """Pitch and yaw Euler-angle rates, rows 2 and 3 of ``J2`` (eq. 5).
+
+    One definition for numpy and CasADi: the OCP's rate constraints, the
+    certificate and the manoeuvre figures all use it.
+
+    Parameters
+    ----------
+    phi, theta : roll and pitch (rad); numpy arrays or floats, or CasADi expressions.
+    q, r : body pitch and yaw rates (rad/s), of the same kind and shape.
+
+    Returns
+    -------
+    theta_rate, psi_rate : pitch and yaw Euler-angle rates (rad/s), singular at
+        theta = +-90 deg.
+    """
+    symbolic = isinstance(phi, ca.SX | ca.MX | ca.DM)
+    cos, sin = (ca.cos, ca.sin) if symbolic else (np.cos, np.sin)
+    theta_rate = cos(phi) * q - sin(phi) * r
+    psi_rate = (sin(phi) * q + cos(phi) * r) / cos(theta)
+    return theta_rate, psi_rate
 
 
 def mass_matrix(p: VehicleParameters) -> np.ndarray:

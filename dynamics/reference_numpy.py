@@ -10,6 +10,7 @@ the oracle of the model-agreement test, and the plain-numpy baseline of
 from __future__ import annotations
 
 import numpy as np
+
 from rksp.dynamics.parameters import VehicleParameters
 
 

@@ -18,6 +18,7 @@ from functools import lru_cache
 
 import casadi as ca
 import numpy as np
+
 from rksp.dynamics.actuators import actuator_step
 from rksp.dynamics.autopilot import N_INTEGRATORS, AutopilotGains, autopilot
 from rksp.dynamics.compiled import (

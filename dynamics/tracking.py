@@ -22,6 +22,7 @@ from functools import lru_cache
 
 import casadi as ca
 import numpy as np
+
 from rksp.dynamics.compiled import NativeFunction, compile_native
 from rksp.dynamics.integrator import rk4
 from rksp.dynamics.model import auv_ode

@@ -1,73 +1,156 @@
 """The planning pipeline: RKP, then NPO pruning and refinement, as one call.
 
-The request's time budget covers the whole call: RKP may use all of it; the
-refinement gets what is left (IPOPT's wall-time limit), so a budget spent
-by RKP gives a reported fallback, never a silent one.
+The caller creates the request's :class:`~rksp.planner.core.deadline.Deadline`
+once, from its budget; every stage gets that deadline: RKP may use all of it,
+pruning stops at it with the best path so far, and the refinement (capped at
+``refine_budget`` s, when given) ends ``OUT_OF_TIME`` once it has passed.  An
+unrefined plan is the pruned path, and its :class:`PlanResult` says why
+(a :class:`~rksp.planner.core.outcome.RefineStatus`), never silently.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import replace
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+
 from rksp.dynamics.simulator import NX, ClosedLoopSimulator
+from rksp.planner.core.deadline import Deadline
+from rksp.planner.core.outcome import PlanStatus, RefineStatus
 from rksp.planner.core.problem import PlanningProblem
-from rksp.planner.core.trajectory import PlanResult, Trajectory, Waypoints
-from rksp.planner.npo.refine import path_figures, prune, refine
-from rksp.planner.rkp.planner import RKPlanner, RKPSettings
+from rksp.planner.core.trajectory import PathFigures, Trajectory, Waypoints, json_value
+from rksp.planner.npo.prune import PrunedPath, PruneStats, prune
+from rksp.planner.npo.refine import Refinement, RefineStats
+from rksp.planner.npo.refine import refine as refine_path
+from rksp.planner.rkp.planner import RKPlanner, RKPResult, RKPSettings, RKPStats
 
 
-def _as_trajectory(states: np.ndarray, controls: np.ndarray, dt: float) -> Trajectory:
-    return Trajectory(dt * np.arange(len(states)), states, np.vstack([controls, controls[-1:]]))
+@dataclass(frozen=True)
+class PlanTimings:
+    """Wall times (s) of the stages (None for a stage that did not run) and of the call."""
+
+    rkp_s: float
+    prune_s: float | None
+    build_s: float | None
+    solve_s: float | None
+    total_s: float
 
 
-def plan(problem: PlanningProblem, settings: RKPSettings, refine_path: bool = True,
-         sim: ClosedLoopSimulator | None = None,
+@dataclass(frozen=True)
+class PlanStats:
+    """Figures of a planning call, the same fields however it ended (None where a stage
+    did not run): RKP's, the pruning's and the refinement's own; the figures of the RKP,
+    pruned and refined paths; the timings; and those of the plan returned."""
+
+    rkp: RKPStats
+    pruning: PruneStats | None
+    refinement: RefineStats
+    rkp_path: PathFigures | None
+    pruned: PathFigures | None
+    refined: PathFigures | None
+    timings: PlanTimings
+    path_length_m: float | None
+    duration_s: float | None
+    waypoints: int | None
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """The outcome of :func:`plan`: what planning achieved (``status``; ``EXACT`` is the
+    only success), what the refinement gave (``refinement``; anything but ``REFINED``
+    means the trajectory is the unrefined path), the trajectory and waypoints (present
+    for EXACT and APPROXIMATE), the figures, and the tree's branches for plots."""
+
+    status: PlanStatus
+    refinement: RefineStatus
+    message: str
+    trajectory: Trajectory | None
+    waypoints: Waypoints | None
+    stats: PlanStats
+    tree_edges: tuple[np.ndarray, ...] = field(default=(), metadata={"json": False})
+
+    def to_json(self) -> dict[str, Any]:
+        """The shared format: ``{"status", "refinement", "message", "trajectory" (samples),
+        "waypoints", "stats"}``."""
+        return {
+            "status": json_value(self.status),
+            "refinement": json_value(self.refinement),
+            "message": self.message,
+            "trajectory": self.trajectory.to_samples() if self.trajectory is not None else [],
+            "waypoints": self.waypoints.to_list() if self.waypoints is not None else [],
+            "stats": json_value(self.stats),
+        }
+
+
+def _figures(trajectory: Trajectory | None, waypoints: Waypoints | None) -> PathFigures | None:
+    if trajectory is None:
+        return None
+    return PathFigures.of(trajectory, None if waypoints is None else len(waypoints.positions))
+
+
+def _as_plan(path: PrunedPath, dt: float) -> tuple[Trajectory, Waypoints]:
+    """The pruned flight as a trajectory (control step ``dt`` s) and its waypoints."""
+    flight = path.flight
+    states, controls = flight.states, flight.controls
+    trajectory = Trajectory(dt * np.arange(len(states)), states,
+                            np.vstack([controls, controls[-1:]]))
+    times = np.concatenate([[0.0], dt * np.asarray(flight.capture_index[:-1])])
+    return trajectory, Waypoints(path.waypoints, path.headings, times)
+
+
+def _result(rkp: RKPResult, started: float, refinement: Refinement,
+            pruned: tuple[Trajectory, Waypoints, PruneStats] | None = None) -> PlanResult:
+    """The plan: the refined trajectory, else the pruned path, else RKP's; its stats
+    assembled once from the stages that ran."""
+    trajectory, waypoints = rkp.trajectory, rkp.waypoints
+    pruning = None
+    if pruned is not None:
+        trajectory, waypoints, pruning = pruned
+    if refinement.trajectory is not None:
+        trajectory = refinement.trajectory
+    stats = PlanStats(
+        rkp=rkp.stats, pruning=pruning, refinement=refinement.stats,
+        rkp_path=_figures(rkp.trajectory, rkp.waypoints),
+        pruned=None if pruned is None else _figures(pruned[0], pruned[1]),
+        refined=_figures(refinement.trajectory, None),
+        timings=PlanTimings(rkp.stats.planning_time_s,
+                            None if pruning is None else pruning.time_s,
+                            refinement.stats.build_s, refinement.stats.solve_s,
+                            round(time.perf_counter() - started, 3)),
+        path_length_m=None if trajectory is None else round(trajectory.length, 3),
+        duration_s=None if trajectory is None else round(trajectory.duration, 3),
+        waypoints=None if waypoints is None else len(waypoints.positions))
+    return PlanResult(rkp.status, refinement.status, rkp.message, trajectory, waypoints,
+                      stats, rkp.tree_edges)
+
+
+def _unrefined(status: RefineStatus, reason: str) -> Refinement:
+    return Refinement(status, None, RefineStats(status, reason))
+
+
+def plan(problem: PlanningProblem, settings: RKPSettings, deadline: Deadline,
+         refine: bool = True, sim: ClosedLoopSimulator | None = None,
          refine_budget: float | None = None) -> PlanResult:
-    """Plan with RKP and, unless ``refine_path`` is False, refine with NPO.
+    """Plan with RKP within ``deadline`` and, unless ``refine`` is False, prune and refine
+    the path with NPO (IPOPT capped at ``refine_budget`` s when given).
 
-    IPOPT's wall-time limit is what remains of ``settings.time_budget``, capped at
-    ``refine_budget`` (s) when given."""
+    The outcome is a status, never an exception: a non-EXACT RKP result is returned
+    as it is (refinement ``NO_PATH``), ``refine=False`` gives RKP's path
+    (``NOT_REQUESTED``), and an unrefined plan is the pruned path.
+    """
     started = time.perf_counter()
     sim = sim or ClosedLoopSimulator(problem.vehicle)
-    rkp = RKPlanner(problem, settings, sim).solve()
+    rkp = RKPlanner(problem, settings, sim).solve(deadline)
     if not rkp.status.is_success or rkp.trajectory is None or rkp.waypoints is None:
-        return rkp
-    stats: dict[str, Any] = dict(rkp.stats)
-    stats["rkp"] = path_figures(rkp.trajectory.states, rkp.trajectory.duration,
-                            len(rkp.waypoints.positions))
-    timings: dict[str, float] = {"rkp_s": rkp.stats["planning_time_s"]}
-    if not refine_path:
-        stats.update(timings=timings, refinement={"accepted": False,
-                                                  "reason": "skipped (--no-refine)"})
-        return replace(rkp, stats=stats)
-    pruned_path, prune_stats = prune(problem, rkp.trajectory, rkp.waypoints)
-    timings["prune_s"] = prune_stats.pop("time_s")
-    stats["pruning"] = prune_stats
-    dt = sim.dt
-    flight = pruned_path.flight
-    warm = _as_trajectory(flight.states, flight.controls, dt)
-    times = np.concatenate([[0.0], dt * np.asarray(flight.capture_index[:-1])])
-    waypoints = Waypoints(pruned_path.waypoints, pruned_path.headings, times)
-    stats["pruned"] = path_figures(warm.states, warm.duration, len(waypoints.positions))
+        return _result(rkp, started, _unrefined(
+            RefineStatus.NO_PATH, f"no exact path to refine: RKP gave {rkp.status.value}"))
+    if not refine:
+        return _result(rkp, started, _unrefined(RefineStatus.NOT_REQUESTED,
+                                                "the caller asked for no refinement"))
+    path, prune_stats = prune(problem, rkp.trajectory, rkp.waypoints, deadline)
+    warm, waypoints = _as_plan(path, sim.dt)
     u_start = sim.initial_state(problem.start_state)[NX:NX + 3]
-    remaining = settings.time_budget - (time.perf_counter() - started)
-    if refine_budget is not None:
-        remaining = min(remaining, refine_budget)
-    refined, refinement = refine(problem, warm, u_start, remaining)
-    timings["build_s"] = refinement.pop("build_time_s")
-    timings["solve_s"] = refinement.pop("solve_time_s")
-    refinement["wall_time_limit_s"] = round(max(remaining, 0.1), 3)
-    stats["refinement"] = refinement
-    trajectory = warm
-    if refined is not None:
-        trajectory = refined
-        stats["refined"] = path_figures(refined.states, refined.duration, None)
-    timings["total_s"] = round(time.perf_counter() - started, 3)
-    stats["timings"] = timings
-    stats["path_length_m"] = round(trajectory.length, 3)
-    stats["duration_s"] = round(trajectory.duration, 3)
-    stats["waypoints"] = len(waypoints.positions)
-    return replace(rkp, trajectory=trajectory, waypoints=waypoints, stats=stats)
+    refinement = refine_path(problem, warm, u_start, deadline.within(refine_budget))
+    return _result(rkp, started, refinement, (warm, waypoints, prune_stats))

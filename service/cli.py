@@ -22,10 +22,13 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from rksp.mission.flight import InProcessPlanner, fly_mission, mission_json
+from rksp.mission.flight import MissionStatus, ReplanRecord, fly_mission
+from rksp.mission.interface import InProcessPlanner
+from rksp.planner.core.deadline import Deadline
+from rksp.planner.core.outcome import PlanStatus, ReplanStatus
 from rksp.planner.core.problem import PlanningProblem, build_problem
 from rksp.planner.core.scenario import builtin_names, builtin_scenario
-from rksp.planner.pipeline import plan
+from rksp.planner.pipeline import PlanResult, plan
 from rksp.planner.rkp.planner import RKPSettings
 from rksp.service.demo import run_demo
 
@@ -82,69 +85,77 @@ def _write(payload: dict[str, Any], output: Path | None) -> None:
 def _plan(args: argparse.Namespace) -> int:
     problem = build_problem(_read_scenario(args.scenario))
     if not isinstance(problem, PlanningProblem):
-        _write({"status": problem.status.value, "message": problem.message,
+        status = problem.status or PlanStatus.INVALID_PROBLEM
+        _write({"status": status.value, "message": problem.message,
                 "trajectory": [], "waypoints": [], "stats": {}}, args.output)
-        return _fail(f"{problem.status.value}: {problem.message}")
-    settings = RKPSettings(seed=args.seed, time_budget=args.time_budget,
-                           max_iterations=args.max_iterations)
-    result = plan(problem, settings, refine_path=not args.no_refine,
+        return _fail(f"{status.value}: {problem.message}")
+    deadline = Deadline.after(args.time_budget)
+    settings = RKPSettings(seed=args.seed, max_iterations=args.max_iterations)
+    result = plan(problem, settings, deadline, refine=not args.no_refine,
                   refine_budget=args.refine_budget)
-    payload = result.to_json()
-    _write(payload, args.output)
+    _write(result.to_json(), args.output)
     if args.plot is not None:
         from rksp.service.plots import plot_plan
 
         plot_plan(args.plot, problem.scenario, result)
-    stats = result.stats
-    print(f"{result.status.value}: {result.message}; {stats['offspring_vertices']} vertices,"
-          f" {stats['iterations']} iterations, {stats['planning_time_s']:.2f} s"
-          + (f", path {stats['path_length_m']:.0f} m / {stats['duration_s']:.0f} s"
-             if "path_length_m" in stats else ""))
-    refinement = stats.get("refinement")
-    if refinement is not None:
-        if refinement.get("accepted"):
-            print(f"refined: {stats['rkp']['duration_s']:.0f} s (RKP) -> "
-                  f"{stats['pruned']['duration_s']:.0f} s (pruned) -> "
-                  f"{stats['refined']['duration_s']:.0f} s (refined), IPOPT"
-                  f" {refinement['ipopt_status']}")
-        else:
-            print(f"not refined: {refinement['reason']}")
+    for line in _plan_lines(result):
+        print(line)
     return EXIT_OK if result.status.is_success else EXIT_NOT_REACHED
+
+
+def _plan_lines(result: PlanResult) -> list[str]:
+    """The summary of a plan: RKP's figures and the plan's, then the refinement's."""
+    stats, rkp = result.stats, result.stats.rkp
+    lines = [f"{result.status.value}: {result.message}; {rkp.vertices} vertices,"
+             f" {rkp.iterations} iterations, {rkp.planning_time_s:.2f} s"
+             + (f", path {stats.path_length_m:.0f} m / {stats.duration_s:.0f} s"
+                if stats.path_length_m is not None and stats.duration_s is not None else "")]
+    refinement = stats.refinement
+    if refinement.status.is_refined and stats.rkp_path and stats.pruned and stats.refined:
+        lines.append(f"refined: {stats.rkp_path.duration_s:.0f} s (RKP) -> "
+                     f"{stats.pruned.duration_s:.0f} s (pruned) -> "
+                     f"{stats.refined.duration_s:.0f} s (refined), IPOPT"
+                     f" {refinement.ipopt_return}")
+    else:
+        lines.append(f"not refined: {refinement.status.value}"
+                     + (f" ({refinement.reason})" if refinement.reason else ""))
+    return lines
 
 
 def _simulate(args: argparse.Namespace) -> int:
     problem = build_problem(_read_scenario(args.scenario))
     if not isinstance(problem, PlanningProblem):
-        return _fail(f"{problem.status.value}: {problem.message}")
+        return _fail(f"{problem.status}: {problem.message}")
     planner = InProcessPlanner(problem, replan_budget=args.replan_budget,
                                refine=not args.no_refine)
     mission = fly_mission(problem, planner, args.seed)
-    payload = mission_json(mission, planner.stats)
-    _write(payload, args.output)
+    _write(mission.to_json(), args.output)
     if args.plot is not None:
         from rksp.service.plots import plot_mission
 
         plot_mission(args.plot, problem.scenario, mission)
-    print(f"{mission.status}: {len(mission.replans)} re-plan calls,"
-          f" {payload['stats']['replanned_local_paths']} local paths re-planned,"
-          f" {payload['stats'].get('duration_s', 0):.0f} s flown")
+    print(f"{mission.status.value}: {len(mission.replans)} re-plan calls,"
+          f" {mission.stats.replanned_local_paths} local paths re-planned,"
+          f" {mission.stats.duration_s:.0f} s flown"
+          + (f" ({mission.stats.reason})" if mission.stats.reason else ""))
     for r in mission.replans:
-        if r["status"] != "STILL_VALID":
-            print(f"  t={r['t']:.0f} s {r['trigger']}: {r['status']} ({_replan_line(r)})")
-    return EXIT_OK if mission.status == "REACHED" else EXIT_NOT_REACHED
+        if r.status is not ReplanStatus.STILL_VALID:
+            print(f"  t={r.t:.0f} s {r.trigger}: {r.status.value} ({_replan_line(r)})")
+    return EXIT_OK if mission.status is MissionStatus.REACHED else EXIT_NOT_REACHED
 
 
-def _replan_line(r: dict[str, Any]) -> str:
+def _replan_line(r: ReplanRecord) -> str:
     """Method, timings and the section refinement's outcome of one re-plan."""
-    line = f"{r['method']}, "
-    if "plan_ms" in r:
-        line += f"plan {r['plan_ms']:.0f} ms, "
-    line += f"call {r['latency_ms']:.0f} ms"
-    refinement = r.get("refinement")
+    line = f"{r.method.value if r.method else 'no method'}, "
+    if r.plan_ms is not None:
+        line += f"plan {r.plan_ms:.0f} ms, "
+    line += f"call {r.latency_ms:.0f} ms"
+    refinement = r.refinement
     if refinement is not None:
-        line += (f"; section refined {refinement['before_s']:.0f} s -> "
-                 f"{refinement['after_s']:.0f} s" if refinement["accepted"]
-                 else f"; section not refined: {refinement['reason']}")
+        line += (f"; section refined {refinement.before_s:.0f} s -> "
+                 f"{refinement.after_s:.0f} s" if refinement.status.is_refined
+                 else f"; section not refined ({refinement.status.value}):"
+                 f" {refinement.reason}")
     return line
 
 

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
 from rksp.dynamics.maneuvers import autopilot_turn, depth_step, full_rudder_turn
 from rksp.dynamics.simulator import ClosedLoopSimulator
 from rksp.dynamics.state import THETA, Z

@@ -6,9 +6,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
 from rksp.mission.flight import MissionResult
+from rksp.planner.core.outcome import ReplanStatus
 from rksp.planner.core.scenario import Obstacle, Scenario
-from rksp.planner.core.trajectory import PlanResult
+from rksp.planner.pipeline import PlanResult
 
 
 def _footprint(ob: Obstacle) -> np.ndarray:
@@ -61,7 +63,7 @@ def plot_plan(path: Path, scenario: Scenario, result: PlanResult) -> None:
         top.plot(wp[:, 1], wp[:, 0], "k.", ms=4, label="waypoints")
     _frame(top, scenario)
     top.set_title(f"{scenario.name}: {result.status.value}, "
-                  f"{result.stats.get('offspring_vertices', 0)} vertices")
+                  f"{result.stats.rkp.vertices} vertices")
     top.legend(loc="lower right")
     if result.trajectory is not None:
         t, states, controls = (result.trajectory.t, result.trajectory.states,
@@ -114,11 +116,11 @@ def plot_mission(path: Path, scenario: Scenario, mission: MissionResult) -> None
         pos = mission.states[:, :3]
         top.plot(pos[:, 1], pos[:, 0], color="tab:blue", lw=2, alpha=0.7, label="executed")
         for r in mission.replans:
-            if r["status"] != "STILL_VALID":
-                k = int(np.searchsorted(mission.t, r["t"]))
+            if r.status is not ReplanStatus.STILL_VALID:
+                k = int(np.searchsorted(mission.t, r.t))
                 top.plot(pos[k, 1], pos[k, 0], "rx", ms=10)
     _frame(top, scenario)
-    top.set_title(f"{scenario.name}: {mission.status}; x = re-plans; orange = hidden,"
+    top.set_title(f"{scenario.name}: {mission.status.value}; x = re-plans; orange = hidden,"
                   " purple = moving")
     top.legend(loc="lower right")
     fig.tight_layout()

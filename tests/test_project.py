@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
+
 from rksp.planner.core.scenario import builtin_names, builtin_scenario
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -2,7 +2,7 @@
 
 CP1 is the first sample after the request time that is invalid - inside the
 clearance of a static obstacle, out of bounds, or within clearance of a
-moving obstacle predicted at the sample's time (:mod:`rksp.planner.core.moving`).
+moving obstacle predicted at the sample's time (:mod:`rksp.planner.core.validity`).
 CP2 is the last invalid sample before ``CLEAR_RUN`` valid samples in a row.
 LG is the first valid sample ``LG_OFFSET`` m of arc past CP2.  Detour
 points are free points beside the conflict that a repaired path likely
@@ -14,10 +14,15 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+
 from rksp.dynamics.state import PSI
-from rksp.planner.core.moving import MovingObstacle, first_conflict, space_time_gaps
 from rksp.planner.core.trajectory import Trajectory
-from rksp.planner.core.validity import ValidityChecker
+from rksp.planner.core.validity import (
+    MovingObstacle,
+    ValidityChecker,
+    first_conflict,
+    space_time_gaps,
+)
 
 LG_OFFSET = 40.0      # m along the plan beyond CP2
 CLEAR_RUN = 50        # valid samples (5 s at 0.1 s) that end a static conflict

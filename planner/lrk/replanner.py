@@ -23,20 +23,32 @@ CP1; otherwise methods 1 and 2 do not apply.
 
 from __future__ import annotations
 
-import time
+import dataclasses
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
-from rksp.planner.core.moving import MovingObstacle, first_conflict, swept_obstacles
-from rksp.planner.core.problem import PlanningProblem
+
+from rksp.planner.core.deadline import Deadline
+from rksp.planner.core.outcome import RefineStatus, Rejection, ReplanStatus
+from rksp.planner.core.problem import Goal, PlanningProblem
 from rksp.planner.core.scenario import Obstacle
 from rksp.planner.core.trajectory import Trajectory
+from rksp.planner.core.validity import MovingObstacle, first_conflict, swept_obstacles
 from rksp.planner.lrk.conflict import LG_OFFSET, detour_points, find_conflict, local_goal
 from rksp.planner.lrk.section_refine import prepare, refine_section
 from rksp.planner.lrk.sections import SectionBuilder
-from rksp.planner.lrk.update import ObstacleUpdate, ReplanResult, ReplanStatus, updated_obstacles
+from rksp.planner.lrk.update import (
+    ConflictFigures,
+    MethodAttempt,
+    ObstacleUpdate,
+    RemainingConflict,
+    ReplanMethod,
+    ReplanResult,
+    ReplanStats,
+    SectionRefinement,
+    updated_obstacles,
+)
 
 REACTION_TIME = 5.0      # s from the request to LS
 LG_RADIUS = 15.0         # m, local goal ball
@@ -45,17 +57,32 @@ LOCAL_MARGIN = 80.0      # m around the LS..LG section: the local tree's samplin
 LOCAL_SHARE = 0.6        # share of the budget for methods 1-2 (the rest: 3-4)
 MAX_REPAIRS = 3          # conflicts repaired in one call, in order along the plan
 
-Outcome = Trajectory | str   # a plan, or why a method gave none
+Outcome = Trajectory | Rejection   # a plan, or why a method gave none
+Tried = list[tuple[ReplanMethod, Outcome]]
 
 
-@dataclass(frozen=True)
+@dataclass
 class _Call:
-    """One re-planning call: when it started and must end (``time.perf_counter()`` s),
-    and the figures it reports."""
+    """One re-planning call in progress: its deadline, the methods 1-2 share of it, and
+    the figures gathered so far (mutable while the call runs; frozen into
+    :class:`ReplanStats` when it returns)."""
 
-    started: float
-    deadline: float
-    report: dict[str, Any]
+    deadline: Deadline
+    local: Deadline
+    plan_ms: float | None = None
+    section_t: tuple[float, float] | None = None
+    refinement: SectionRefinement | None = None
+
+    def ms(self) -> float:
+        """Milliseconds since the call's deadline was created."""
+        return round(1e3 * self.deadline.elapsed(), 2)
+
+    def stats(self, conflict: ConflictFigures | None = None,
+              remaining: RemainingConflict | None = None,
+              resumed_from_t: float | None = None) -> ReplanStats:
+        """The call's figures, assembled once."""
+        return ReplanStats(self.ms(), self.plan_ms, self.section_t, self.refinement,
+                           conflict, remaining, resumed_from_t)
 
 
 @dataclass(frozen=True)
@@ -77,11 +104,12 @@ class Replanner:
 
     Parameters
     ----------
-    budget : s of wall time for the methods (``LOCAL_SHARE`` of it for methods 1-2).
+    budget : s of wall time of a call that brings no deadline of its own
+        (``LOCAL_SHARE`` of it for methods 1-2).
     reaction_time : s from the request to LS.
     local_iterations : iteration cap of each local tree.
-    refine : refine the new section by NPO when at least ``REFINE_MIN`` s of the budget
-        are left (the solvers are then built here, once per process).
+    refine : refine the new section by NPO when at least ``REFINE_MIN`` s of the
+        deadline are left (the solvers are then built here, once per process).
     """
 
     def __init__(self, problem: PlanningProblem, budget: float = 1.0,
@@ -95,24 +123,23 @@ class Replanner:
         if refine:
             prepare(problem.vehicle)
 
-    def replan(self, plan: Trajectory, version: int, t_now: float,
-               update: ObstacleUpdate) -> ReplanResult:
-        """Check the remaining plan against ``update`` and repair it if needed."""
-        started = time.perf_counter()
-        call = _Call(started, started + self.budget, {})
+    def replan(self, plan: Trajectory, version: int, t_now: float, update: ObstacleUpdate,
+               deadline: Deadline | None = None) -> ReplanResult:
+        """Check the remaining plan against ``update`` and repair it if needed, by
+        ``deadline`` (default: ``budget`` s from now)."""
+        deadline = deadline or Deadline.after(self.budget)
+        call = _Call(deadline, deadline.share(LOCAL_SHARE))
         static = updated_obstacles(self.problem.scenario.obstacles, update)
         checker = self.sections.checker(static)
         found = find_conflict(plan, t_now, checker, update.moving)
-        sc = self.problem.scenario
-        complete = np.linalg.norm(plan.states[-1, :3] - sc.goal_position) <= sc.goal_radius
-        if found is None and complete:
-            return ReplanResult(ReplanStatus.STILL_VALID, plan, version,
-                                stats={"latency_ms": _ms(started)})
+        if found is None and self.problem.goal.contains(plan.states[-1]):
+            return ReplanResult(ReplanStatus.STILL_VALID, plan, version, None, (),
+                                call.stats())
         if found is None:
             return self._resume(plan, version, t_now, static, update.moving, call)
         current, method = plan, None
-        tried: list[tuple[str, Outcome]] = []
-        stats: dict[str, Any] = {}
+        tried: Tried = []
+        conflict: ConflictFigures | None = None
         remaining: tuple[int, int] | None = found
         # conflicts are repaired in order along the plan, each on the previous repair
         for _ in range(MAX_REPAIRS):
@@ -121,28 +148,27 @@ class Replanner:
             repaired, attempts, figures = self._repair(current, t_now, remaining, static,
                                                        update, call)
             tried += attempts
-            stats = stats or figures
+            conflict = conflict or figures
             if repaired is None:
                 break
             method = method or repaired[0]
             current = repaired[1]
             remaining = find_conflict(current, t_now, checker, update.moving)
-        stats.update(call.report, latency_ms=_ms(started))
         if method is None:
             return ReplanResult(ReplanStatus.NO_SAFE_REPLAN,
                                 self.sections.fallback(plan, t_now, found[0]), version + 1,
-                                "fallback_turn_away", _report(tried), stats)
+                                ReplanMethod.FALLBACK_TURN_AWAY, _attempts(tried),
+                                call.stats(conflict))
+        left = None
         if remaining is not None:
-            stats["remaining_conflict"] = {
-                "cp1_t": float(current.t[remaining[0]]),
-                "time_to_conflict_s": round(float(current.t[remaining[0]]) - t_now, 2)}
+            cp1_t = float(current.t[remaining[0]])
+            left = RemainingConflict(cp1_t, round(cp1_t - t_now, 2))
         return ReplanResult(ReplanStatus.REPLANNED, current, version + 1, method,
-                            _report(tried), stats)
+                            _attempts(tried), call.stats(conflict, left))
 
     def _repair(self, plan: Trajectory, t_now: float, found: tuple[int, int],
                 static: list[Obstacle], update: ObstacleUpdate, call: _Call
-                ) -> tuple[tuple[str, Trajectory] | None, list[tuple[str, Outcome]],
-                           dict[str, Any]]:
+                ) -> tuple[tuple[ReplanMethod, Trajectory] | None, Tried, ConflictFigures]:
         """Repair the conflict ``found`` (CP1, CP2) of ``plan``: (the first method that
         gave a plan and the plan, or None), what was tried, and the conflict's figures."""
         cp1, cp2 = found
@@ -153,49 +179,47 @@ class Replanner:
                              detour_points(plan, cp1, cp2, self.sections.checker(static),
                                            update.moving))
         ls = int(np.searchsorted(plan.t, t_now + self.reaction_time))
-        figures: dict[str, Any] = {
-            "cp1_t": float(plan.t[cp1]), "cp2_t": float(plan.t[cp2]),
-            "time_to_conflict_s": round(float(plan.t[cp1]) - t_now, 2),
-            "ls_t": float(plan.t[min(ls, len(plan.t) - 1)]), "lg_t": float(plan.t[lg]),
-            "detour_points": len(conflict.hints)}
+        figures = ConflictFigures(float(plan.t[cp1]), float(plan.t[cp2]),
+                                  round(float(plan.t[cp1]) - t_now, 2),
+                                  float(plan.t[min(ls, len(plan.t) - 1)]), float(plan.t[lg]),
+                                  len(conflict.hints))
         tried = self._methods(conflict, ls, call)
-        for name, outcome in tried:
+        for method, outcome in tried:
             if isinstance(outcome, Trajectory):
-                return (name, outcome), tried, figures
+                return (method, outcome), tried, figures
         return None, tried, figures
 
-    def _methods(self, c: _Conflict, ls: int, call: _Call) -> list[tuple[str, Outcome]]:
+    def _methods(self, c: _Conflict, ls: int, call: _Call) -> Tried:
         """The four methods of section 3.3 in order, until one gives a plan."""
         sc = self.problem.scenario
-        tried: list[tuple[str, Outcome]] = []
-        local_deadline = call.started + LOCAL_SHARE * self.budget
+        tried: Tried = []
         if ls >= c.cp1:
-            reason = "conflict sooner than the reaction time"
-            tried += [("local_kinodynamic_planning", reason),
-                      ("local_tree_path_extraction", reason)]
+            reason = Rejection("conflict sooner than the reaction time")
+            tried += [(ReplanMethod.LOCAL_KINODYNAMIC_PLANNING, reason),
+                      (ReplanMethod.LOCAL_TREE_PATH_EXTRACTION, reason)]
         elif np.linalg.norm(c.plan.states[c.lg, :3] - sc.goal_position) <= (
                 sc.goal_radius + LG_OFFSET):
             # near the end of the plan the local goal is the mission's goal itself
-            tried.append(("local_kinodynamic_planning",
-                          self._to_goal(c.plan, ls, c.static, c.moving, local_deadline,
-                                        call, c.hints)))
+            tried.append((ReplanMethod.LOCAL_KINODYNAMIC_PLANNING,
+                          self._to_goal(c.plan, ls, c.static, c.moving, call.local, call,
+                                        c.hints)))
         else:
-            tried += self._local_methods(c, c.plan, ls, local_deadline, call,
-                                         ("local_kinodynamic_planning",
-                                          "local_tree_path_extraction"))
+            tried += self._local_methods(c, c.plan, ls, call.local, call,
+                                         (ReplanMethod.LOCAL_KINODYNAMIC_PLANNING,
+                                          ReplanMethod.LOCAL_TREE_PATH_EXTRACTION))
         if any(isinstance(outcome, Trajectory) for _, outcome in tried):
             return tried
         evasive = self.sections.evasive(c.plan, c.t_now, c.cp1, c.static, c.moving)
-        if isinstance(evasive, str):
-            return [*tried, ("reactive_kinodynamic_planning", evasive),
-                    ("reactive_local_tree_path_extraction", evasive)]
+        if isinstance(evasive, Rejection):
+            return [*tried, (ReplanMethod.REACTIVE_KINODYNAMIC_PLANNING, evasive),
+                    (ReplanMethod.REACTIVE_LOCAL_TREE_PATH_EXTRACTION, evasive)]
         base, sls = evasive
         return tried + self._local_methods(c, base, sls, call.deadline, call,
-                                           ("reactive_kinodynamic_planning",
-                                            "reactive_local_tree_path_extraction"))
+                                           (ReplanMethod.REACTIVE_KINODYNAMIC_PLANNING,
+                                            ReplanMethod.REACTIVE_LOCAL_TREE_PATH_EXTRACTION))
 
-    def _local_methods(self, c: _Conflict, base: Trajectory, ls: int, deadline: float,
-                       call: _Call, names: tuple[str, str]) -> list[tuple[str, Outcome]]:
+    def _local_methods(self, c: _Conflict, base: Trajectory, ls: int, deadline: Deadline,
+                       call: _Call, names: tuple[ReplanMethod, ReplanMethod]) -> Tried:
         """One local tree from ``base`` at ``ls`` towards LG; first its path to LG
         (``names[0]``), else the extraction of its branch nearest LG continued towards the
         frontier local goal LG2, ``LG_OFFSET`` m further (``names[1]``)."""
@@ -204,10 +228,10 @@ class Replanner:
         around = np.vstack([base.states[ls:ls + 1, :3], plan.states[first:c.lg + 1, :3]])
         bounds = (np.maximum(around.min(axis=0) - LOCAL_MARGIN, sc.bounds_min),
                   np.minimum(around.max(axis=0) + LOCAL_MARGIN, sc.bounds_max))
-        tree = self.sections.tree(base, ls, plan.states[c.lg, :3].copy(), LG_RADIUS,
-                                  float(plan.states[c.lg, 5]), bounds, c.static, c.moving,
-                                  deadline, c.hints)
-        outcomes: list[tuple[str, Outcome]] = []
+        lg_goal = Goal(plan.states[c.lg, :3].copy(), LG_RADIUS, float(plan.states[c.lg, 5]))
+        tree = self.sections.tree(base, ls, lg_goal, bounds, c.static, c.moving, deadline,
+                                  c.hints)
+        outcomes: Tried = []
         if tree.status.is_success and tree.trajectory is not None:
             outcome = self._finish(tree.trajectory, float(base.t[ls]), call,
                                    lambda section: self.sections.rejoin(
@@ -217,9 +241,10 @@ class Replanner:
             if isinstance(outcome, Trajectory):
                 return outcomes
         else:
-            outcomes.append((names[0], f"local tree did not reach LG ({tree.status.value})"))
+            outcomes.append((names[0], Rejection(
+                f"local tree did not reach LG ({tree.status.value})")))
         if tree.trajectory is None:
-            outcomes.append((names[1], "the local tree has no branch to extract"))
+            outcomes.append((names[1], Rejection("the local tree has no branch to extract")))
             return outcomes
         lg2 = local_goal(plan, c.lg, self.sections.checker(c.static))
         outcomes.append((names[1], self._finish(
@@ -229,53 +254,53 @@ class Replanner:
 
     def _finish(self, section: Trajectory, t0: float, call: _Call,
                 join: Callable[[Trajectory], Outcome], static: list[Obstacle],
-                moving: Sequence[MovingObstacle], goal: np.ndarray | None = None,
-                goal_radius: float = 0.0) -> Outcome:
+                moving: Sequence[MovingObstacle], goal: Goal | None = None) -> Outcome:
         """The plan ``join`` makes with ``section`` (starting at ``t0`` s); when it is one
-        and the budget allows, the plan with the section refined by NPO instead, if that
-        one also joins (checked in space-time: the OCP keeps clear of the moving
-        obstacles at its nodes only).
-        Reports ``plan_ms`` and the new section's time span ``section_t``."""
+        and the deadline allows, the plan with the section refined by NPO instead, if
+        that one also joins (checked in space-time: the OCP keeps clear of the moving
+        obstacles at its nodes only).  Records the time to the plan and the new
+        section's time span."""
         plain = join(section)
-        if isinstance(plain, str):
+        if isinstance(plain, Rejection):
             return plain
-        call.report["plan_ms"] = _ms(call.started)
-        call.report["section_t"] = [round(t0, 3), round(t0 + section.duration, 3)]
+        call.plan_ms = call.ms()
+        call.section_t = (round(t0, 3), round(t0 + section.duration, 3))
         if not self.refine:
             return plain
-        refined, figures = refine_section(self.problem, section, static, goal, goal_radius,
-                                          call.deadline, moving, t0)
-        call.report["refinement"] = figures
+        refined, figures = refine_section(self.problem, section, static, goal, call.deadline,
+                                          moving, t0)
+        call.refinement = figures
         if refined is None:
             return plain
         better = join(refined)
-        if isinstance(better, str):
-            figures.update(accepted=False, reason=f"refined section: {better}")
+        if isinstance(better, Rejection):
+            call.refinement = dataclasses.replace(
+                figures, status=RefineStatus.JOIN_FAILED,
+                reason=f"refined section: {better.reason}")
             return plain
-        call.report["section_t"] = [round(t0, 3), round(t0 + refined.duration, 3)]
+        call.section_t = (round(t0, 3), round(t0 + refined.duration, 3))
         return better
 
     def _to_goal(self, plan: Trajectory, ls: int, static: list[Obstacle],
-                 moving: Sequence[MovingObstacle], deadline: float, call: _Call,
+                 moving: Sequence[MovingObstacle], deadline: Deadline, call: _Call,
                  hints: np.ndarray | None = None) -> Outcome:
         """Local kinodynamic planning from LS straight to the mission's goal ball (near the
         end of a plan, or for a plan that no longer reaches it after a fallback)."""
         sc = self.problem.scenario
-        tree = self.sections.tree(plan, ls, sc.goal_position, sc.goal_radius, None,
-                                  (sc.bounds_min, sc.bounds_max), static, moving, deadline,
-                                  hints)
+        tree = self.sections.tree(plan, ls, self.problem.goal, (sc.bounds_min, sc.bounds_max),
+                                  static, moving, deadline, hints)
         if not tree.status.is_success or tree.trajectory is None:
-            return f"local tree did not reach the goal ({tree.status.value})"
+            return Rejection(f"local tree did not reach the goal ({tree.status.value})")
         return self._finish(tree.trajectory, float(plan.t[ls]), call,
                             lambda section: self._joined_at_goal(plan, ls, section, moving),
-                            static, moving, sc.goal_position, sc.goal_radius)
+                            static, moving, self.problem.goal)
 
     def _joined_at_goal(self, plan: Trajectory, ls: int, section: Trajectory,
                         moving: Sequence[MovingObstacle]) -> Outcome:
         new = self.sections.splice(plan, ls, [section])
         if first_conflict(new.t[ls:], new.states[ls:, :3], moving,
                           self.problem.scenario.clearance):
-            return "the spliced plan meets a moving obstacle"
+            return Rejection("the spliced plan meets a moving obstacle")
         return new
 
     def _resume(self, plan: Trajectory, version: int, t_now: float, static: list[Obstacle],
@@ -284,24 +309,19 @@ class Replanner:
         to the goal, or keep falling back."""
         ls = min(int(np.searchsorted(plan.t, t_now + self.reaction_time)), len(plan.t) - 2)
         outcome = self._to_goal(plan, ls, static, moving, call.deadline, call)
-        stats: dict[str, Any] = {"ls_t": float(plan.t[ls]), "resumed": True, **call.report,
-                                 "latency_ms": _ms(call.started)}
+        method = ReplanMethod.LOCAL_KINODYNAMIC_PLANNING
         if isinstance(outcome, Trajectory):
-            return ReplanResult(ReplanStatus.REPLANNED, outcome, version + 1,
-                                "local_kinodynamic_planning",
-                                ({"method": "local_kinodynamic_planning",
-                                  "outcome": "ok (LS to the goal)"},), stats)
+            return ReplanResult(ReplanStatus.REPLANNED, outcome, version + 1, method,
+                                (MethodAttempt(method, True, "LS to the goal"),),
+                                call.stats(resumed_from_t=float(plan.t[ls])))
         return ReplanResult(ReplanStatus.NO_SAFE_REPLAN,
                             self.sections.fallback(plan, t_now, len(plan.t) - 1), version + 1,
-                            "fallback_turn_away",
-                            ({"method": "local_kinodynamic_planning", "outcome": outcome},),
-                            stats)
+                            ReplanMethod.FALLBACK_TURN_AWAY,
+                            (MethodAttempt(method, False, outcome.reason),),
+                            call.stats(resumed_from_t=float(plan.t[ls])))
 
 
-def _ms(started: float) -> float:
-    return round(1e3 * (time.perf_counter() - started), 2)
-
-
-def _report(tried: list[tuple[str, Outcome]]) -> tuple[dict[str, Any], ...]:
-    return tuple({"method": name, "outcome": "ok" if isinstance(outcome, Trajectory)
-                  else outcome} for name, outcome in tried)
+def _attempts(tried: Tried) -> tuple[MethodAttempt, ...]:
+    return tuple(MethodAttempt(method, isinstance(outcome, Trajectory),
+                               "" if isinstance(outcome, Trajectory) else outcome.reason)
+                 for method, outcome in tried)

@@ -16,17 +16,16 @@ checked afterwards, in space-time, against the moving ones.
 from __future__ import annotations
 
 import dataclasses
-import time
 from collections.abc import Sequence
-from typing import Any
 
-import numpy as np
 from rksp.dynamics.parameters import VehicleParameters
-from rksp.planner.core.moving import MovingObstacle
-from rksp.planner.core.problem import PlanningProblem
+from rksp.planner.core.deadline import Deadline
+from rksp.planner.core.outcome import RefineStatus
+from rksp.planner.core.problem import Goal, PlanningProblem
 from rksp.planner.core.scenario import Obstacle
 from rksp.planner.core.trajectory import Trajectory
-from rksp.planner.core.validity import ValidityChecker
+from rksp.planner.core.validity import MovingObstacle, ValidityChecker
+from rksp.planner.lrk.update import SectionRefinement
 from rksp.planner.npo.ocp import OCPShape, ocp_for
 from rksp.planner.npo.refine import NODE_SPACING, SLOTS, SUBSTEPS, refine
 
@@ -51,36 +50,36 @@ def section_nodes(duration: float) -> int | None:
 
 
 def refine_section(problem: PlanningProblem, section: Trajectory, static: list[Obstacle],
-                   goal: np.ndarray | None, goal_radius: float, deadline: float,
+                   goal: Goal | None, deadline: Deadline,
                    moving: Sequence[MovingObstacle] = (), t0: float = 0.0
-                   ) -> tuple[Trajectory | None, dict[str, Any]]:
+                   ) -> tuple[Trajectory | None, SectionRefinement]:
     """Refine ``section`` (its first state is LS, at ``t0`` s) towards ``goal`` (default: a
-    ball of ``SECTION_GOAL_RADIUS`` around its end) within the wall-clock ``deadline``
-    (``time.perf_counter()`` s), clear of ``static`` and, at the nodes' times, of
-    ``moving``.  (refined trajectory, figures) or (None, figures with the reason)."""
-    figures: dict[str, Any] = {"before_s": round(section.duration, 2)}
-    left = deadline - time.perf_counter()
+    ball of ``SECTION_GOAL_RADIUS`` around its end) by ``deadline``, clear of ``static``
+    and, at the nodes' times, of ``moving``: the refined section (or None) and the
+    refinement's figures, which name the outcome."""
+    before = round(section.duration, 2)
+    left = deadline.remaining()
     if left < REFINE_MIN:
-        figures.update(accepted=False, reason=f"{left:.2f} s of budget left (< {REFINE_MIN} s)")
-        return None, figures
+        return None, SectionRefinement(RefineStatus.OUT_OF_TIME,
+                                       f"{left:.2f} s of budget left (< {REFINE_MIN} s)",
+                                       before)
     nodes = section_nodes(section.duration)
     if nodes is None:
-        figures.update(accepted=False, reason="section too long to refine in a re-plan")
-        return None, figures
+        return None, SectionRefinement(RefineStatus.TOO_LONG,
+                                       "section too long to refine in a re-plan", before)
     sc = problem.scenario
-    end = section.states[-1, :3] if goal is None else goal
-    radius = SECTION_GOAL_RADIUS if goal is None else goal_radius
+    target = goal or Goal(section.states[-1, :3].copy(), SECTION_GOAL_RADIUS)
     local = PlanningProblem(
-        dataclasses.replace(sc, obstacles=tuple(static), goal_position=np.asarray(end, float),
-                            goal_radius=radius),
+        dataclasses.replace(sc, obstacles=tuple(static), goal_position=target.position,
+                            goal_radius=target.radius),
         problem.vehicle, section.states[0].copy(),
         ValidityChecker(static, sc.clearance, sc.bounds_min, sc.bounds_max))
     warm = Trajectory(section.t - section.t[0], section.states, section.controls)
-    refined, stats = refine(local, warm, section.controls[0], left, nodes, moving, t0)
-    figures.update(accepted=refined is not None, nodes=nodes, ipopt_status=stats["ipopt_status"],
-                   solve_ms=round(1e3 * stats["solve_time_s"], 1))
-    if refined is None:
-        figures["reason"] = stats["reason"]
-        return None, figures
-    figures["after_s"] = round(refined.duration, 2)
-    return refined, figures
+    result = refine(local, warm, section.controls[0], deadline, nodes, moving, t0)
+    stats = result.stats
+    figures = SectionRefinement(
+        result.status, stats.reason, before,
+        round(result.trajectory.duration, 2) if result.trajectory is not None else None,
+        nodes, stats.ipopt_return,
+        None if stats.solve_s is None else round(1e3 * stats.solve_s, 1))
+    return result.trajectory, figures

@@ -11,21 +11,24 @@ re-planner's next conflict check.
 from __future__ import annotations
 
 import dataclasses
-import time
 from collections.abc import Sequence
 
 import numpy as np
+
 from rksp.dynamics.simulator import NX, ClosedLoopSimulator
 from rksp.dynamics.state import PSI
 from rksp.dynamics.tracking import track_reference, warm_up_tracker
-from rksp.planner.core.moving import MovingObstacle, first_conflict
-from rksp.planner.core.problem import PlanningProblem
+from rksp.planner.core.deadline import Deadline
+from rksp.planner.core.outcome import Rejection
+from rksp.planner.core.problem import Goal, PlanningProblem
 from rksp.planner.core.scenario import Obstacle
-from rksp.planner.core.trajectory import PlanResult, Trajectory
-from rksp.planner.core.validity import ValidityChecker
+from rksp.planner.core.trajectory import Trajectory
+from rksp.planner.core.validity import MovingObstacle, ValidityChecker, first_conflict
 from rksp.planner.lrk.conflict import arc_length
 from rksp.planner.npo.follow import WaypointFollower
-from rksp.planner.rkp.planner import RKPlanner, RKPSettings
+from rksp.planner.rkp.motion import MotionValidator
+from rksp.planner.rkp.planner import RKPlanner, RKPResult, RKPSettings, Start
+from rksp.planner.rkp.sampler import Sampler
 
 REJOIN_SPACING = 40.0    # m between the old plan's points re-flown after a section
 REJOIN_AHEAD = 60.0      # m: nearer rejoin points are dropped (two turning radii)
@@ -63,27 +66,26 @@ class SectionBuilder:
         s[NX:NX + 3] = plan.controls[index]
         return s
 
-    def tree(self, plan: Trajectory, ls: int, goal: np.ndarray, radius: float,
-             heading: float | None, bounds: tuple[np.ndarray, np.ndarray],
-             static: list[Obstacle], moving: Sequence[MovingObstacle], deadline: float,
-             hints: np.ndarray | None = None) -> PlanResult:
-        """A local kinodynamic tree from ``plan`` at LS to a goal ball (with a heading, if
-        given) inside ``bounds``; edges are checked against ``moving`` in space-time.
+    def tree(self, plan: Trajectory, ls: int, goal: Goal,
+             bounds: tuple[np.ndarray, np.ndarray], static: list[Obstacle],
+             moving: Sequence[MovingObstacle], deadline: Deadline,
+             hints: np.ndarray | None = None) -> RKPResult:
+        """A local kinodynamic tree from ``plan`` at LS to ``goal`` inside ``bounds``,
+        sampling near ``hints`` too; edges are checked against ``moving`` in space-time.
         EXACT, or APPROXIMATE with the branch nearest the goal."""
         sc = self.problem.scenario
         low, high = bounds
-        scenario = dataclasses.replace(sc, obstacles=tuple(static), goal_position=goal,
-                                       goal_radius=radius, bounds_min=low, bounds_max=high)
+        scenario = dataclasses.replace(sc, obstacles=tuple(static), goal_position=goal.position,
+                                       goal_radius=goal.radius, bounds_min=low, bounds_max=high)
         checker = ValidityChecker(static, sc.clearance, low, high)
         local = PlanningProblem(scenario, self.problem.vehicle, plan.states[ls].copy(), checker)
-        budget = max(deadline - time.perf_counter(), 0.05)
-        settings = RKPSettings(seed=self.seed, time_budget=budget,
-                               max_iterations=self.local_iterations,
-                               goal_bias=LOCAL_GOAL_BIAS, hint_bias=LOCAL_HINT_BIAS,
+        settings = RKPSettings(seed=self.seed, max_iterations=self.local_iterations,
                                goal_connect=LOCAL_CONNECT)
-        return RKPlanner(local, settings, self.sim, root=self.root(plan, ls),
-                         goal_heading=heading, t_root=float(plan.t[ls]), moving=moving,
-                         hints=hints).solve()
+        sampler = Sampler(low, high, goal, LOCAL_GOAL_BIAS, hints, LOCAL_HINT_BIAS)
+        planner = RKPlanner(local, settings, self.sim, start=Start(self.root(plan, ls),
+                                                                   float(plan.t[ls])),
+                            goal=goal, sampler=sampler, motion=MotionValidator(checker, moving))
+        return planner.solve(deadline)
 
     def splice(self, plan: Trajectory, ls: int, pieces: list[Trajectory]) -> Trajectory:
         """``plan`` up to LS, then pieces that continue it, each with its own time steps
@@ -97,7 +99,7 @@ class SectionBuilder:
 
     def rejoin(self, base: Trajectory, ls: int, section: Trajectory, plan: Trajectory,
                resume: int, static: list[Obstacle], moving: Sequence[MovingObstacle]
-               ) -> Trajectory | str:
+               ) -> Trajectory | Rejection:
         """``base`` up to LS, the local ``section``, then back onto ``plan`` at or after
         sample ``resume``: tracked back onto it (:meth:`track_back`; what is new is checked
         in space-time, the rest of ``plan`` is left to the caller's next conflict check),
@@ -110,10 +112,10 @@ class SectionBuilder:
                                   clearance):
                 return new
         flown = self.refly(base, ls, section, plan, resume, static)
-        if isinstance(flown, str):
+        if isinstance(flown, Rejection):
             return flown
         if first_conflict(flown.t[ls:], flown.states[ls:, :3], moving, clearance):
-            return "the spliced plan still meets a moving obstacle"
+            return Rejection("the spliced plan still meets a moving obstacle")
         return flown
 
     def track_back(self, base: Trajectory, ls: int, section: Trajectory, plan: Trajectory,
@@ -151,16 +153,13 @@ class SectionBuilder:
         return self.splice(base, ls, [section, head, tail]), ls + len(section.t) - 1 + k
 
     def _in_goal(self, state: np.ndarray) -> bool:
-        sc = self.problem.scenario
-        return bool(np.linalg.norm(state[:3] - sc.goal_position) <= sc.goal_radius)
+        return self.problem.goal.contains(state)
 
     def refly(self, base: Trajectory, ls: int, section: Trajectory, plan: Trajectory,
-              resume: int, static: list[Obstacle]) -> Trajectory | str:
+              resume: int, static: list[Obstacle]) -> Trajectory | Rejection:
         """``base`` up to LS, the local ``section``, then ``plan`` re-flown through its
         points after sample ``resume`` by line of sight."""
-        sc = self.problem.scenario
-        follower = WaypointFollower(self.los, self.checker(static), sc.goal_position,
-                                    sc.goal_radius)
+        follower = WaypointFollower(self.los, self.checker(static), self.problem.goal)
         arc = arc_length(plan.states[resume:, :3])
         marks = np.searchsorted(arc, np.arange(REJOIN_SPACING, arc[-1], REJOIN_SPACING))
         points = plan.states[resume + marks, :3] if len(marks) else np.zeros((0, 3))
@@ -168,11 +167,11 @@ class SectionBuilder:
         end_state[NX:NX + 3] = section.controls[-1]
         rest = follower.fly(end_state, reachable_tail(points, end_state))
         if rest is None:
-            return "the plan can neither be tracked back onto nor re-flown from the end"
+            return Rejection("the plan can neither be tracked back onto nor re-flown from the end")
         return self.splice(base, ls, [section, piece(rest.states, rest.controls, self.sim.dt)])
 
     def evasive(self, plan: Trajectory, t_now: float, cp1: int, static: list[Obstacle],
-                moving: Sequence[MovingObstacle]) -> tuple[Trajectory, int] | str:
+                moving: Sequence[MovingObstacle]) -> tuple[Trajectory, int] | Rejection:
         """The plan up to now plus an evasive edge (turn 30 deg away from the conflict,
         hold depth, cruise, ``EVADE_TIME`` s): the base of the reactive methods, with its
         end, the second local start SLS.  Or why there is none."""
@@ -182,10 +181,10 @@ class SectionBuilder:
                               plan.states[now, 2], p.cruise_speed])
         roll = self.sim.rollout(self.root(plan, now), reference, round(EVADE_TIME / self.sim.dt))
         if self.checker(static).valid_prefix(roll.states[:, :3]) < len(roll.states):
-            return "the evasive edge is not collision-free"
+            return Rejection("the evasive edge is not collision-free")
         if first_conflict(plan.t[now] + roll.t, roll.states[:, :3], moving,
                           self.problem.scenario.clearance):
-            return "the evasive edge meets a moving obstacle"
+            return Rejection("the evasive edge meets a moving obstacle")
         base = self.splice(plan, now, [piece(roll.states, roll.controls, self.sim.dt)])
         return base, len(base.t) - 1
 

@@ -1,23 +1,33 @@
-"""What a re-planning call takes and gives: obstacle updates, statuses, results."""
+"""What a re-planning call takes and gives: obstacle updates, methods, figures, results.
+
+A call's figures are one :class:`ReplanStats`, of the same shape whichever
+way the call ended (absent parts are None), assembled once when it returns.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from enum import StrEnum
-from typing import Any
 
-from rksp.planner.core.moving import MovingObstacle
+from rksp.planner.core.outcome import RefineStatus, ReplanStatus
 from rksp.planner.core.scenario import Obstacle
 from rksp.planner.core.trajectory import Trajectory
+from rksp.planner.core.validity import MovingObstacle
+
+__all__ = ["ConflictFigures", "MethodAttempt", "ObstacleUpdate", "RemainingConflict",
+           "ReplanMethod", "ReplanResult", "ReplanStats", "ReplanStatus", "SectionRefinement",
+           "updated_obstacles"]
 
 
-class ReplanStatus(StrEnum):
-    """Outcome of a re-planning call."""
+class ReplanMethod(StrEnum):
+    """The four methods of section 3.3 of the seed, and the safe fallback manoeuvre."""
 
-    STILL_VALID = "STILL_VALID"
-    REPLANNED = "REPLANNED"
-    NO_SAFE_REPLAN = "NO_SAFE_REPLAN"
+    LOCAL_KINODYNAMIC_PLANNING = "local_kinodynamic_planning"
+    LOCAL_TREE_PATH_EXTRACTION = "local_tree_path_extraction"
+    REACTIVE_KINODYNAMIC_PLANNING = "reactive_kinodynamic_planning"
+    REACTIVE_LOCAL_TREE_PATH_EXTRACTION = "reactive_local_tree_path_extraction"
+    FALLBACK_TURN_AWAY = "fallback_turn_away"
 
 
 @dataclass(frozen=True)
@@ -30,16 +40,75 @@ class ObstacleUpdate:
 
 
 @dataclass(frozen=True)
+class MethodAttempt:
+    """One method tried on a conflict: whether it gave a plan, else why not."""
+
+    method: ReplanMethod
+    succeeded: bool
+    reason: str = ""
+
+
+@dataclass(frozen=True)
+class ConflictFigures:
+    """The first conflict of a call: CP1, CP2, LS and LG as plan times (s), the time
+    left before CP1 (s) and how many detour points bias the local trees."""
+
+    cp1_t: float
+    cp2_t: float
+    time_to_conflict_s: float
+    ls_t: float
+    lg_t: float
+    detour_points: int
+
+
+@dataclass(frozen=True)
+class RemainingConflict:
+    """A conflict left on the repaired plan after the call's repairs (the mission
+    re-plans on it): its CP1 as a plan time (s) and the time left before it (s)."""
+
+    cp1_t: float
+    time_to_conflict_s: float
+
+
+@dataclass(frozen=True)
+class SectionRefinement:
+    """NPO on the re-planned section: its outcome, and durations before/after (s)."""
+
+    status: RefineStatus
+    reason: str
+    before_s: float
+    after_s: float | None = None
+    nodes: int | None = None
+    ipopt_return: str | None = None
+    solve_ms: float | None = None
+
+
+@dataclass(frozen=True)
+class ReplanStats:
+    """A call's figures: latency of the whole call and time to the repaired plan (ms),
+    the new section's time span (s), its refinement, the conflict repaired first, one
+    left over, and, for a call that resumed a fallback, the LS it planned from (s)."""
+
+    latency_ms: float
+    plan_ms: float | None = None
+    section_t: tuple[float, float] | None = None
+    refinement: SectionRefinement | None = None
+    conflict: ConflictFigures | None = None
+    remaining_conflict: RemainingConflict | None = None
+    resumed_from_t: float | None = None
+
+
+@dataclass(frozen=True)
 class ReplanResult:
-    """The new plan (the old one for STILL_VALID), its version, and what was tried."""
+    """The new plan (the old one for STILL_VALID), its version, the method that gave it
+    (None for STILL_VALID), what was tried, and the figures."""
 
     status: ReplanStatus
     trajectory: Trajectory
     version: int
-    method: str | None = None
-    tried: tuple[dict[str, Any], ...] = ()
-    stats: dict[str, Any] = field(default_factory=dict)
-
+    method: ReplanMethod | None
+    tried: tuple[MethodAttempt, ...]
+    stats: ReplanStats
 
 
 def updated_obstacles(known: Sequence[Obstacle], update: ObstacleUpdate) -> list[Obstacle]:

@@ -15,10 +15,29 @@ needs the extra margin added to the clearance.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import NamedTuple
 
 import numpy as np
-from rksp.planner.core.moving import GROWTH, MovingObstacle
+
 from rksp.planner.core.scenario import Obstacle
+from rksp.planner.core.validity import GROWTH, MovingObstacle
+
+
+class HalfSpaces(NamedTuple):
+    """Half-spaces per node: node ``k`` must satisfy
+    ``normals[k, s] . p_k - drifts[k, s] T >= offsets[k, s]`` for every slot ``s``
+    (``normals`` (N+1, slots, 3), ``offsets`` and ``drifts`` (N+1, slots); an unused
+    slot has a zero normal and offset -1)."""
+
+    normals: np.ndarray
+    offsets: np.ndarray
+    drifts: np.ndarray
+
+    @classmethod
+    def open_water(cls, intervals: int, slots: int) -> HalfSpaces:
+        """No obstacle: the ``intervals`` + 1 nodes with ``slots`` unused slots each."""
+        return cls(np.zeros((intervals + 1, slots, 3)), -np.ones((intervals + 1, slots)),
+                   np.zeros((intervals + 1, slots)))
 
 
 def closest_points(points: np.ndarray, ob: Obstacle) -> np.ndarray:
@@ -98,25 +117,26 @@ def half_spaces(points: np.ndarray, obstacles: Sequence[Obstacle], clearance: fl
 
 def interval_half_spaces(nodes: np.ndarray, obstacles: Sequence[Obstacle], clearance: float,
                          slots: int, reach: float, moving: Sequence[MovingObstacle] = (),
-                         t0: float = 0.0, T0: float = 1.0
-                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                         t0: float = 0.0, T0: float = 1.0) -> HalfSpaces:
     """Half-spaces per node (N+1, 2 * slots): those of the interval before the node and
     those of the interval after it, each taken at its warm-start chord midpoint.
 
     Moving obstacles (optional) are taken where they are predicted at the midpoint's
     warm-start time (``t0 + (i + 1/2) T0 / N`` s for interval i), grown by the
-    prediction's uncertainty at that time (:data:`rksp.planner.core.moving.GROWTH`);
+    prediction's uncertainty at that time (:data:`rksp.planner.core.validity.GROWTH`);
     their plane then moves
     with them: at node k, reached at ``t0 + k T / N`` for the final time ``T``, it must
     hold ``normal . p_k - drift_k T >= offset_k`` with ``drift_k = (normal . v) k / N``
     (zero for static obstacles), linear in the node and in ``T``.
 
-    Returns normals (N+1, 2 slots, 3), offsets (N+1, 2 slots), drifts (N+1, 2 slots).
+    Returns the :class:`HalfSpaces` of the N+1 nodes, 2 ``slots`` each.
     """
     mid = 0.5 * (nodes[:-1] + nodes[1:])
     n = len(mid)
     t_mid = t0 + (np.arange(n) + 0.5) * T0 / n
     every = [*obstacles, *(mo.obstacle for mo in moving)]
+    if not every:
+        return HalfSpaces.open_water(n, 2 * slots)
     velocity = np.zeros((len(every), 3))
     shifts = None
     if moving:
@@ -142,4 +162,4 @@ def interval_half_spaces(nodes: np.ndarray, obstacles: Sequence[Obstacle], clear
     node_offsets[1:, :slots], node_offsets[:-1, slots:] = constant, constant
     node_drifts[1:, :slots] = rate * k[1:] / n
     node_drifts[:-1, slots:] = rate * k[:-1] / n
-    return node_normals, node_offsets, node_drifts
+    return HalfSpaces(node_normals, node_offsets, node_drifts)

@@ -13,8 +13,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
 from rksp.dynamics.simulator import ClosedLoopSimulator
 from rksp.dynamics.state import THETA
+from rksp.planner.core.problem import Goal
 from rksp.planner.core.validity import ValidityChecker
 
 
@@ -42,14 +44,16 @@ CHUNK = 100
 class WaypointFollower:
     """Flies waypoint lists with a line-of-sight simulator (``guidance="los"``)."""
 
-    def __init__(self, sim: ClosedLoopSimulator, checker: ValidityChecker, goal: np.ndarray,
-                 goal_radius: float, capture: float = 8.0, leg_margin: float = 1.6) -> None:
+    def __init__(self, sim: ClosedLoopSimulator, checker: ValidityChecker, goal: Goal, *,
+                 capture: float = 8.0, leg_margin: float = 1.6) -> None:
+        """``goal``: the last leg flies to its centre until it is reached; ``capture`` (m):
+        a waypoint is captured this near (horizontally); ``leg_margin``: factor on a
+        leg's step limit."""
         if sim.guidance != "los":
             raise ValueError("WaypointFollower needs a simulator with guidance='los'")
         self.sim = sim
         self.checker = checker
-        self.goal = np.asarray(goal, dtype=float)
-        self.goal_radius = goal_radius
+        self.goal = goal
         self.capture = capture
         self.leg_margin = leg_margin
         self.pitch_max = sim.params.pitch_cmd_max
@@ -61,9 +65,9 @@ class WaypointFollower:
         return math.ceil(self.leg_margin * seconds / self.sim.dt)
 
     def _captured(self, states: np.ndarray, target: np.ndarray, final: bool) -> np.ndarray:
-        positions = states[:, :3]
         if final:
-            return np.linalg.norm(positions - self.goal, axis=1) <= self.goal_radius
+            return self.goal.reached(states)
+        positions = states[:, :3]
         to_target = target - positions
         heading = np.column_stack([np.cos(states[:, 5]), np.sin(states[:, 5])])
         passed = (to_target[:, :2] * heading).sum(axis=1) < 0.0
@@ -102,7 +106,7 @@ class WaypointFollower:
         states, controls = [s0[None, :12]], []
         captures, indices = [], []
         s, count = s0, 0
-        targets = [*list(waypoints), self.goal]
+        targets = [*list(waypoints), self.goal.position]
         for i, target in enumerate(targets):
             leg = self.fly_leg(s, np.asarray(target, dtype=float), i == len(targets) - 1,
                                budget - count)

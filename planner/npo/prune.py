@@ -14,14 +14,24 @@ pruned path stays flyable.
 - Stage 2: from each waypoint, try far "optimisation local goals" first
   (large steps), accepting a shortcut whose arrival heading at the local
   goal matches the original path's heading there.
+
+:func:`prune` runs both from the RKP path within the request's deadline:
+checked between shortcut attempts, once it has passed pruning stops with
+the best path so far (``PruneStats.cut_short``).
 """
 
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
+
+from rksp.dynamics.simulator import ClosedLoopSimulator
+from rksp.planner.core.deadline import Deadline
+from rksp.planner.core.problem import PlanningProblem
+from rksp.planner.core.trajectory import PathFigures, Trajectory, Waypoints
 from rksp.planner.npo.follow import Flight, WaypointFollower
 
 
@@ -86,8 +96,11 @@ class Pruner:
         headings = np.concatenate([path.headings[:i + 1], path.headings[j:]])
         return PrunedPath(waypoints, headings, Flight(states, controls, captures, indices))
 
-    def stage1(self, path: PrunedPath) -> PrunedPath:
-        """Heading-ray shortcuts (Figure 5 of the seed)."""
+    def stage1(self, path: PrunedPath, deadline: Deadline | None = None
+               ) -> tuple[PrunedPath, bool]:
+        """Heading-ray shortcuts (Figure 5 of the seed): the pruned path, and whether
+        ``deadline`` (default: none) cut the stage short."""
+        deadline = deadline or Deadline.never()
         i = 0
         while i < len(path.waypoints) - 2:
             here, psi = path.waypoints[i], path.headings[i]
@@ -99,20 +112,26 @@ class Pruner:
                         and _angle(path.headings[j], psi) < self.heading_tolerance):
                     candidates.append(j)
             for j in candidates:
+                if deadline.expired():
+                    return path, True
                 shorter = self._shortcut(path, i, j)
                 if shorter is not None:
                     path = shorter
                     break
             i += 1
-        return path
+        return path, False
 
-    def stage2(self, path: PrunedPath) -> PrunedPath:
-        """Large-step shortcuts to forward local goals (Figure 6 of the seed)."""
+    def stage2(self, path: PrunedPath, deadline: Deadline | None = None
+               ) -> tuple[PrunedPath, bool]:
+        """Large-step shortcuts to forward local goals (Figure 6 of the seed): the pruned
+        path, and whether ``deadline`` (default: none) cut the stage short."""
+        deadline = deadline or Deadline.never()
         i = 0
         while i < len(path.waypoints) - 2:
             last = len(path.waypoints) - 1
-            jumps = range(last, i + 1, -1)
-            for j in jumps:
+            for j in range(last, i + 1, -1):
+                if deadline.expired():
+                    return path, True
                 shorter = self._shortcut(path, i, j)
                 if shorter is None:
                     continue
@@ -124,4 +143,59 @@ class Pruner:
                     path = shorter
                     break
             i += 1
-        return path
+        return path, False
+
+
+@dataclass(frozen=True)
+class PruneStats:
+    """Figures of a pruning: what it ``started_from``, the path ``before`` and after each
+    stage (``stage2`` None when the deadline passed during stage 1), its wall time (s),
+    and whether the deadline cut it short (a flight or shortcut attempt skipped)."""
+
+    started_from: str
+    before: PathFigures
+    stage1: PathFigures
+    stage2: PathFigures | None
+    time_s: float
+    cut_short: bool
+
+
+def _figures(path: PrunedPath, dt: float) -> PathFigures:
+    """Duration (s), length (m) and waypoint count of a flown path (control step ``dt`` s)."""
+    length = float(np.linalg.norm(np.diff(path.flight.states[:, :3], axis=0), axis=1).sum())
+    return PathFigures(round(path.steps * dt, 3), round(length, 3), len(path.waypoints))
+
+
+def _starting_path(pruner: Pruner, dt: float, rkp: Trajectory, waypoints: Waypoints,
+                   deadline: Deadline) -> tuple[PrunedPath, str, bool]:
+    """The RKP waypoints flown anew by the follower when that is no slower, else the RKP
+    trajectory as it is; and whether the follower's flight was skipped because the
+    deadline had passed."""
+    skipped = deadline.expired() and waypoints.closed_loop is not None
+    if not skipped:
+        path = pruner.baseline(waypoints.positions, waypoints.headings)
+        if path is not None and path.steps <= len(rkp.t) - 1:
+            return path, "waypoints flown by the follower", False
+    if waypoints.closed_loop is None:
+        raise ValueError("pruning the RKP path needs its vertex states")
+    indices = np.round(waypoints.times / dt).astype(int)
+    path = Pruner.from_tree_path(waypoints.positions, waypoints.headings, waypoints.closed_loop,
+                                 indices, rkp.states, rkp.controls[:-1])
+    return path, "the RKP trajectory", skipped
+
+
+def prune(problem: PlanningProblem, rkp: Trajectory, waypoints: Waypoints, deadline: Deadline
+          ) -> tuple[PrunedPath, PruneStats]:
+    """Stages 1 and 2 from the RKP path ``rkp`` through ``waypoints`` (the tree vertices),
+    within ``deadline``: the pruned path and its figures."""
+    sim = ClosedLoopSimulator(problem.vehicle, guidance="los")
+    pruner = Pruner(WaypointFollower(sim, problem.checker, problem.goal),
+                    sim.initial_state(problem.start_state))
+    started = time.perf_counter()
+    path, started_from, skipped = _starting_path(pruner, sim.dt, rkp, waypoints, deadline)
+    stage1, cut_short = pruner.stage1(path, deadline)
+    stage2, cut_short = (None, True) if cut_short else pruner.stage2(stage1, deadline)
+    stats = PruneStats(started_from, _figures(path, sim.dt), _figures(stage1, sim.dt),
+                       None if stage2 is None else _figures(stage2, sim.dt),
+                       round(time.perf_counter() - started, 3), skipped or cut_short)
+    return (stage1 if stage2 is None else stage2), stats

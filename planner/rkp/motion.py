@@ -5,7 +5,7 @@ the bounds, its valid prefix comes from the FCL checker's swept capsules
 (:class:`rksp.planner.core.validity.ValidityChecker`); against moving
 obstacles, each sample is checked at its own absolute time, the edge's
 start time plus the edge's time, against the obstacles' predicted, grown
-shapes (:mod:`rksp.planner.core.moving`).  A plan's tree uses only the
+shapes (:mod:`rksp.planner.core.validity`).  A plan's tree uses only the
 static part; LRK's local trees add the moving obstacles.
 """
 
@@ -15,8 +15,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from rksp.planner.core.moving import MovingObstacle, first_conflict
-from rksp.planner.core.validity import ValidityChecker
+from rksp.planner.core.validity import MovingObstacle, ValidityChecker, first_conflict
 
 
 class MotionValidator:

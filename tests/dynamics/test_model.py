@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import casadi as ca
 import numpy as np
+
 from rksp.dynamics import reference_numpy as ref
-from rksp.dynamics.model import J1, auv_ode, mass_matrix
+from rksp.dynamics.model import J1, J2, auv_ode, euler_rates, mass_matrix
 from rksp.dynamics.parameters import VehicleParameters
 
 
@@ -69,3 +71,18 @@ def test_yaw_zero_points_north_and_positive_yaw_turns_east() -> None:
     assert np.allclose(np.asarray(f(x, [0, 0, 0])).ravel()[:3], [1, 0, 0], atol=1e-12)
     x[5] = np.pi / 2
     assert np.allclose(np.asarray(f(x, [0, 0, 0])).ravel()[:3], [0, 1, 0], atol=1e-12)
+
+
+def test_euler_rates_are_rows_of_J2_in_numpy_and_casadi_alike() -> None:
+    rng = np.random.default_rng(5)
+    phi, theta, q, r = (rng.uniform(-0.6, 0.6, 50) for _ in range(4))
+    theta_rate, psi_rate = euler_rates(phi, theta, q, r)
+    for k in range(50):
+        j2 = np.array(J2(phi[k], theta[k]))
+        expected = j2 @ np.array([0.0, q[k], r[k]])
+        assert np.allclose([theta_rate[k], psi_rate[k]], expected[1:], rtol=1e-12, atol=1e-15)
+    symbols = [ca.SX.sym(name) for name in ("phi", "theta", "q", "r")]
+    rates = ca.Function("rates", symbols, list(euler_rates(*symbols)))
+    symbolic = np.array([[float(v) for v in rates(*args)]
+                         for args in zip(phi, theta, q, r, strict=True)])
+    assert np.allclose(symbolic, np.column_stack([theta_rate, psi_rate]), rtol=1e-13, atol=1e-16)

@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 import pytest
+
 from rksp.dynamics import maneuvers as mv
 from rksp.dynamics.model import mass_matrix
 from rksp.dynamics.parameters import VehicleParameters

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+
 from rksp.dynamics import maneuvers as mv
 from rksp.dynamics import reference_numpy as ref
 from rksp.dynamics.autopilot import limit_heading_command

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from rksp.mission.flight import InProcessPlanner, fly_mission, sensed
-from rksp.planner.core.problem import PlanningProblem, build_problem
-from rksp.planner.core.scenario import builtin_scenario, parse_obstacle
 
+from rksp.mission.flight import MissionStatus, fly_mission
+from rksp.mission.interface import InProcessPlanner
+from rksp.planner.core.problem import PlanningProblem, build_problem
+from rksp.planner.core.scenario import builtin_scenario
 from tests.trajectory_check import signed_distance
 
 
@@ -36,11 +37,13 @@ def _assert_safe_and_arrived(raw: dict, t: np.ndarray, states: np.ndarray) -> No
 def test_unknown_static_missions_avoid_the_hidden_obstacles(seed: int) -> None:
     raw, problem = _problem("unknown-static")
     mission = fly_mission(problem, InProcessPlanner(problem), seed)
-    assert mission.status == "REACHED", mission.stats
+    assert mission.status is MissionStatus.REACHED, mission.stats
     _assert_safe_and_arrived(raw, mission.t, mission.states)
-    detected = {r["trigger"] for r in mission.replans}
+    detected = {r.trigger for r in mission.replans}
     assert any("unknown obstacle" in trigger for trigger in detected)
-    assert mission.stats["replanned_local_paths"] >= 1
+    assert mission.stats.replanned_local_paths >= 1
+    assert mission.stats.reason is None
+    assert mission.stats.duration_s == pytest.approx(mission.t[-1], abs=1e-3)
 
 
 @pytest.mark.parametrize("seed", range(5))
@@ -48,15 +51,17 @@ def test_dynamic_missions_avoid_the_moving_obstacles(seed: int) -> None:
     raw, problem = _problem("dynamic")
     # unrefined plans fly at cruise speed, the speed the moving obstacles are timed for
     mission = fly_mission(problem, InProcessPlanner(problem, refine=False), seed)
-    assert mission.status == "REACHED", mission.stats
+    assert mission.status is MissionStatus.REACHED, mission.stats
     _assert_safe_and_arrived(raw, mission.t, mission.states)
-    assert any("moving obstacle" in r["trigger"] for r in mission.replans)
+    assert any("moving obstacle" in r.trigger for r in mission.replans)
 
 
-def test_sonar_sees_only_inside_its_range_and_cone() -> None:
-    ob = parse_obstacle({"id": "s", "type": "sphere", "center": [70, 0, 10], "radius": 5}, "s")
-    here = np.array([0.0, 0.0, 10.0])
-    assert sensed(ob, here, 0.0, 80.0, np.radians(120.0))
-    assert not sensed(ob, here, np.pi, 80.0, np.radians(120.0))       # behind
-    assert not sensed(ob, here, 0.0, 60.0, np.radians(120.0))         # out of range
-    assert sensed(ob, here, np.radians(55.0), 80.0, np.radians(120.0))  # near the cone edge
+def test_a_mission_without_an_initial_plan_says_why() -> None:
+    _, problem = _problem("maze-like")
+    # 50 ms cannot reach the goal of the maze: the planner answers APPROXIMATE
+    mission = fly_mission(problem, InProcessPlanner(problem, plan_budget=0.05), 0)
+    assert mission.status is MissionStatus.PLAN_FAILED
+    assert mission.stats.reason is not None and "goal not reached" in mission.stats.reason
+    payload = mission.to_json()
+    assert payload["status"] == "PLAN_FAILED" and payload["executed"] == []
+    assert payload["stats"]["reason"] == mission.stats.reason

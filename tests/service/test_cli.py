@@ -24,10 +24,13 @@ def test_plan_writes_json_and_plot_and_exits_zero(tmp_path: Path) -> None:
     assert result.returncode == 0, result.stderr
     assert result.stdout.startswith("EXACT")
     payload = json.loads(out.read_text())
-    assert set(payload) == {"status", "message", "trajectory", "waypoints", "stats"}
+    assert set(payload) == {"status", "refinement", "message", "trajectory", "waypoints",
+                            "stats"}
     assert payload["status"] == "EXACT" and len(payload["trajectory"]) > 100
-    assert payload["stats"]["seed"] == 1
-    assert payload["stats"]["refinement"]["accepted"] is False
+    assert payload["refinement"] == "NOT_REQUESTED"
+    assert payload["stats"]["rkp"]["seed"] == 1
+    assert payload["stats"]["refinement"]["status"] == "NOT_REQUESTED"
+    assert payload["stats"]["pruning"] is None
     assert plot.read_bytes()[:4] == b"\x89PNG"
 
 

@@ -2,25 +2,25 @@
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
+
 from rksp.dynamics.parameters import VehicleParameters
 from rksp.dynamics.reference_numpy import rk4_step
 from rksp.dynamics.tracking import FineStepper, lqr_gain, path_frame_error, track_reference
-from rksp.planner.core.moving import MovingObstacle, first_conflict
+from rksp.planner.core.deadline import Deadline
+from rksp.planner.core.outcome import RefineStatus, ReplanStatus
 from rksp.planner.core.problem import PlanningProblem, build_problem
 from rksp.planner.core.scenario import builtin_scenario, parse_obstacle
 from rksp.planner.core.trajectory import Trajectory
-from rksp.planner.core.validity import ValidityChecker
+from rksp.planner.core.validity import MovingObstacle, ValidityChecker, first_conflict
 from rksp.planner.lrk.conflict import detour_points, find_conflict
-from rksp.planner.lrk.replanner import ObstacleUpdate, Replanner, ReplanStatus
+from rksp.planner.lrk.replanner import Replanner
 from rksp.planner.lrk.section_refine import refine_section
 from rksp.planner.lrk.sections import join_error
+from rksp.planner.lrk.update import MethodAttempt, ObstacleUpdate, ReplanMethod
 from rksp.planner.pipeline import plan
 from rksp.planner.rkp.planner import RKPSettings
-
 from tests.trajectory_check import signed_distance
 
 problem_vehicle = VehicleParameters.default()
@@ -31,7 +31,7 @@ def setting() -> tuple[dict, PlanningProblem, Trajectory]:
     raw = builtin_scenario("unknown-static")
     problem = build_problem(raw)
     assert isinstance(problem, PlanningProblem)
-    result = plan(problem, RKPSettings(seed=0), refine_path=False)
+    result = plan(problem, RKPSettings(seed=0), Deadline.after(30.0), refine=False)
     assert result.trajectory is not None
     return raw, problem, result.trajectory
 
@@ -81,7 +81,7 @@ def test_update_off_the_path_is_still_valid(setting: tuple) -> None:
     result = Replanner(problem).replan(traj, 3, 100.0, update)
     assert result.status is ReplanStatus.STILL_VALID
     assert result.trajectory is traj and result.version == 3
-    assert result.stats["latency_ms"] < 1000.0
+    assert result.stats.latency_ms < 1000.0
 
 
 def test_moving_conflict_is_detected_in_space_time(setting: tuple) -> None:
@@ -100,10 +100,10 @@ def test_static_obstacle_on_the_path_is_avoided_by_method_1(setting: tuple) -> N
     update = ObstacleUpdate(static=(parse_obstacle(blocker, "new1"),))
     result = Replanner(problem, budget=20.0).replan(traj, 1, 100.0, update)
     assert result.status is ReplanStatus.REPLANNED
-    assert result.method == "local_kinodynamic_planning"
+    assert result.method is ReplanMethod.LOCAL_KINODYNAMIC_PLANNING
     assert result.version == 2
     # unchanged up to LS, continuous in state through the splice
-    _assert_repaired(raw, traj, result.trajectory, result.stats["ls_t"], [blocker])
+    _assert_repaired(raw, traj, result.trajectory, result.stats.conflict.ls_t, [blocker])
 
 
 def test_no_way_through_gives_fallback_with_time_to_conflict(setting: tuple) -> None:
@@ -116,9 +116,9 @@ def test_no_way_through_gives_fallback_with_time_to_conflict(setting: tuple) -> 
     update = ObstacleUpdate(static=(parse_obstacle(wall, "wall"),))
     result = Replanner(problem, budget=1.0).replan(traj, 1, 100.0, update)
     assert result.status is ReplanStatus.NO_SAFE_REPLAN
-    assert result.method == "fallback_turn_away"
-    assert result.tried and result.tried[0]["method"] == "local_kinodynamic_planning"
-    assert result.stats["time_to_conflict_s"] > 0.0
+    assert result.method is ReplanMethod.FALLBACK_TURN_AWAY
+    assert result.tried and result.tried[0].method is ReplanMethod.LOCAL_KINODYNAMIC_PLANNING
+    assert result.stats.conflict.time_to_conflict_s > 0.0
     fallback = result.trajectory
     now = int(np.searchsorted(fallback.t, 100.0))
     tail = fallback.states[now:]
@@ -154,7 +154,7 @@ def test_obstacle_near_the_goal_is_avoided_with_the_goal_as_local_goal(setting: 
     result = Replanner(problem, budget=20.0).replan(traj, 1, t_now, update)
     assert result.status is ReplanStatus.REPLANNED, result.tried
     goal = raw["goal"]
-    lg = int(np.searchsorted(traj.t, result.stats["lg_t"]))
+    lg = int(np.searchsorted(traj.t, result.stats.conflict.lg_t))
     assert np.linalg.norm(traj.states[lg, :3] - goal["position"]) <= goal["radius"] + 40.0
     new = result.trajectory
     assert signed_distance(new.states[:, :3], blocker).min() >= raw["clearance"] - 1e-6
@@ -177,11 +177,13 @@ def test_conflict_sooner_than_reaction_time_uses_reactive_methods(
     # the reaction time puts LS beyond CP1: methods 1 and 2 cannot apply
     replanner = Replanner(problem, budget=3.0, reaction_time=reaction)
     result = replanner.replan(traj, 1, t_now, update)
-    names = [entry["method"] for entry in result.tried]
-    assert names[:2] == ["local_kinodynamic_planning", "local_tree_path_extraction"]
-    assert result.tried[0]["outcome"] == "conflict sooner than the reaction time"
+    names = [entry.method for entry in result.tried]
+    assert names[:2] == [ReplanMethod.LOCAL_KINODYNAMIC_PLANNING,
+                         ReplanMethod.LOCAL_TREE_PATH_EXTRACTION]
+    assert not result.tried[0].succeeded
+    assert result.tried[0].reason == "conflict sooner than the reaction time"
     assert result.status is ReplanStatus.REPLANNED, result.tried
-    assert result.method == method
+    assert result.method is ReplanMethod(method)
     _assert_repaired(raw, traj, result.trajectory, t_now, [blocker])
 
 
@@ -193,11 +195,11 @@ def test_method_2_extracts_the_branch_when_the_local_tree_is_cut_short(setting: 
     # cannot reach LG, so method 1 fails and method 2 extracts its branch nearest LG
     replanner = Replanner(problem, budget=5.0, local_iterations=4)
     result = replanner.replan(traj, 1, 100.0, update)
-    assert result.tried[0] == {"method": "local_kinodynamic_planning",
-                               "outcome": "local tree did not reach LG (APPROXIMATE)"}
+    assert result.tried[0] == MethodAttempt(ReplanMethod.LOCAL_KINODYNAMIC_PLANNING, False,
+                                            "local tree did not reach LG (APPROXIMATE)")
     assert result.status is ReplanStatus.REPLANNED, result.tried
-    assert result.method == "local_tree_path_extraction"
-    _assert_repaired(raw, traj, result.trajectory, result.stats["ls_t"], [blocker])
+    assert result.method is ReplanMethod.LOCAL_TREE_PATH_EXTRACTION
+    _assert_repaired(raw, traj, result.trajectory, result.stats.conflict.ls_t, [blocker])
 
 
 def test_detour_points_are_free_and_beside_the_conflict(setting: tuple) -> None:
@@ -253,9 +255,9 @@ def test_two_conflicts_in_one_update_are_both_repaired(setting: tuple) -> None:
                                     parse_obstacle(second, "second")))
     result = Replanner(problem, budget=20.0, refine=False).replan(traj, 1, 100.0, update)
     assert result.status is ReplanStatus.REPLANNED, result.tried
-    assert "remaining_conflict" not in result.stats
-    assert [entry["outcome"] for entry in result.tried].count("ok") == 2
-    _assert_repaired(raw, traj, result.trajectory, result.stats["ls_t"], [first, second])
+    assert result.stats.remaining_conflict is None
+    assert [entry.succeeded for entry in result.tried].count(True) == 2
+    _assert_repaired(raw, traj, result.trajectory, result.stats.conflict.ls_t, [first, second])
 
 
 def test_the_re_planned_section_is_refined_when_the_budget_allows(setting: tuple) -> None:
@@ -264,12 +266,12 @@ def test_the_re_planned_section_is_refined_when_the_budget_allows(setting: tuple
     update = ObstacleUpdate(static=(parse_obstacle(blocker, "new1"),))
     plain = Replanner(problem, budget=20.0, refine=False).replan(traj, 1, 100.0, update)
     refined = Replanner(problem, budget=20.0).replan(traj, 1, 100.0, update)
-    assert "refinement" not in plain.stats
-    figures = refined.stats["refinement"]
-    assert figures["accepted"], figures
-    assert figures["ipopt_status"] == "Solve_Succeeded"
-    assert figures["after_s"] < figures["before_s"]
-    _assert_repaired(raw, traj, refined.trajectory, refined.stats["ls_t"], [blocker])
+    assert plain.stats.refinement is None
+    figures = refined.stats.refinement
+    assert figures is not None and figures.status is RefineStatus.REFINED, figures
+    assert figures.reason == "" and figures.ipopt_return == "Solve_Succeeded"
+    assert figures.after_s is not None and figures.after_s < figures.before_s
+    _assert_repaired(raw, traj, refined.trajectory, refined.stats.conflict.ls_t, [blocker])
     # the refined plan arrives sooner than the plain repair of the same conflict
     assert refined.trajectory.t[-1] < plain.trajectory.t[-1]
 
@@ -278,14 +280,14 @@ def test_no_budget_left_means_no_refinement_and_says_so(setting: tuple) -> None:
     _, problem, traj = setting
     section = Trajectory(traj.t[:600], traj.states[:600], traj.controls[:600])
     refined, figures = refine_section(problem, section, list(problem.scenario.obstacles),
-                                      None, 0.0, deadline=time.perf_counter() + 0.1)
+                                      None, Deadline.after(0.1))
     assert refined is None
-    assert figures["accepted"] is False
-    assert "of budget left" in figures["reason"]
+    assert figures.status is RefineStatus.OUT_OF_TIME
+    assert "of budget left" in figures.reason
     too_long = Trajectory(traj.t[:3000], traj.states[:3000], traj.controls[:3000])
-    refined, figures = refine_section(problem, too_long, [], None, 0.0,
-                                      deadline=time.perf_counter() + 60.0)
-    assert refined is None and figures["reason"] == "section too long to refine in a re-plan"
+    refined, figures = refine_section(problem, too_long, [], None, Deadline.after(60.0))
+    assert refined is None and figures.status is RefineStatus.TOO_LONG
+    assert figures.reason == "section too long to refine in a re-plan"
 
 
 def test_a_conflict_beyond_the_repairs_of_one_call_is_reported(setting: tuple) -> None:
@@ -296,11 +298,11 @@ def test_a_conflict_beyond_the_repairs_of_one_call_is_reported(setting: tuple) -
     result = Replanner(problem, budget=20.0, refine=False).replan(traj, 1, 100.0, update)
     assert result.status is ReplanStatus.REPLANNED, result.tried
     # three conflicts repaired in this call (MAX_REPAIRS), the fourth reported
-    assert [entry["outcome"] for entry in result.tried].count("ok") == 3
-    remaining = result.stats["remaining_conflict"]
-    assert remaining["time_to_conflict_s"] > 0.0
+    assert [entry.succeeded for entry in result.tried].count(True) == 3
+    remaining = result.stats.remaining_conflict
+    assert remaining is not None and remaining.time_to_conflict_s > 0.0
     fourth = signed_distance(result.trajectory.states[:, :3], blockers[3])
-    k = int(np.searchsorted(result.trajectory.t, remaining["cp1_t"]))
+    k = int(np.searchsorted(result.trajectory.t, remaining.cp1_t))
     # CP1 is the first sample of the first 0.8 m chord that comes within clearance
     assert fourth[k] < raw["clearance"] + 0.8 and fourth[k:k + 10].min() < raw["clearance"]
     for ob in [*raw["obstacles"], *blockers[:3]]:

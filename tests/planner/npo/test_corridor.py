@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
-from rksp.planner.core.moving import GROWTH, MovingObstacle
+
 from rksp.planner.core.scenario import parse_obstacle
-from rksp.planner.npo.corridor import interval_half_spaces
+from rksp.planner.core.validity import GROWTH, MovingObstacle
+from rksp.planner.npo.corridor import HalfSpaces, interval_half_spaces
 
 CLEARANCE = 2.5
 
@@ -18,7 +19,10 @@ def _nodes() -> np.ndarray:
 def test_static_half_spaces_keep_every_admitted_point_clear() -> None:
     sphere = parse_obstacle({"id": "s", "type": "sphere", "center": [50.0, 12.0, 30.0],
                              "radius": 6.0}, "s")
-    normals, offsets, drifts = interval_half_spaces(_nodes(), [sphere], CLEARANCE, 2, 60.0)
+    spaces = interval_half_spaces(_nodes(), [sphere], CLEARANCE, 2, 60.0)
+    assert isinstance(spaces, HalfSpaces)
+    assert spaces.normals.shape == (11, 4, 3) and spaces.offsets.shape == (11, 4)
+    normals, offsets, drifts = spaces
     assert np.all(drifts == 0.0)
     rng = np.random.default_rng(1)
     for k in range(11):
@@ -62,3 +66,14 @@ def test_moving_half_spaces_include_the_prediction_growth() -> None:
     # interval i's plane sits GROWTH * (its midpoint time - stamp) further out
     t_mid = t0 + (np.arange(10) + 0.5) * T0 / 10
     assert np.allclose(grown[1:, 0] - plain[1:, 0], GROWTH * t_mid)
+
+
+def test_open_water_has_only_unused_slots_that_always_hold() -> None:
+    spaces = HalfSpaces.open_water(10, 3)
+    assert spaces.normals.shape == (11, 3, 3) and spaces.drifts.shape == (11, 3)
+    assert np.all(spaces.normals == 0.0) and np.all(spaces.drifts == 0.0)
+    # an unused slot: 0 . p - 0 T >= -1 for every p and T
+    assert np.all(spaces.offsets == -1.0)
+    empty = interval_half_spaces(_nodes(), [], CLEARANCE, 3, 60.0)
+    assert all(np.array_equal(a, b) for a, b in zip(empty, HalfSpaces.open_water(10, 6),
+                                                    strict=True))

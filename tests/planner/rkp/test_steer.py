@@ -10,10 +10,9 @@ import pytest
 
 from rksp.dynamics.simulator import ClosedLoopSimulator
 from rksp.dynamics.state import PSI, THETA
-from rksp.planner.core.moving import MovingObstacle, space_time_gaps
 from rksp.planner.core.problem import Goal
 from rksp.planner.core.scenario import Obstacle
-from rksp.planner.core.validity import ValidityChecker
+from rksp.planner.core.validity import MovingObstacle, ValidityChecker, space_time_gaps
 from rksp.planner.rkp.motion import MotionValidator
 from rksp.planner.rkp.steer import Steer
 

@@ -1,0 +1,109 @@
+"""The pipeline: one deadline through RKP, pruning and refinement; typed, same-shaped stats."""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import pytest
+
+from rksp.dynamics.simulator import ClosedLoopSimulator
+from rksp.planner.core.deadline import Deadline, clock
+from rksp.planner.core.outcome import PlanStatus, RefineStatus
+from rksp.planner.core.problem import PlanningProblem, build_problem
+from rksp.planner.core.scenario import builtin_scenario
+from rksp.planner.pipeline import PlanResult, plan
+from rksp.planner.rkp.planner import RKPSettings
+
+SETTINGS = RKPSettings(seed=1)
+SHARED_KEYS = {"status", "refinement", "message", "trajectory", "waypoints", "stats"}
+
+
+@pytest.fixture(scope="module")
+def problem() -> PlanningProblem:
+    built = build_problem(builtin_scenario("open-water"))
+    assert isinstance(built, PlanningProblem)
+    return built
+
+
+@pytest.fixture(scope="module")
+def refined(problem: PlanningProblem, sim: ClosedLoopSimulator) -> PlanResult:
+    result = plan(problem, SETTINGS, Deadline.after(30.0), sim=sim)
+    assert result.refinement is RefineStatus.REFINED
+    return result
+
+
+def assert_same_keys(a: dict[str, Any], b: dict[str, Any], where: str = "stats") -> None:
+    """The same keys at every level where both sides have an object."""
+    assert set(a) == set(b), where
+    for key in a:
+        if isinstance(a[key], dict) and isinstance(b[key], dict):
+            assert_same_keys(a[key], b[key], f"{where}.{key}")
+
+
+def assert_shared_format(result: PlanResult, refined: PlanResult) -> dict[str, Any]:
+    payload = json.loads(json.dumps(result.to_json()))
+    assert set(payload) == SHARED_KEYS
+    assert payload["status"] == result.status.value
+    assert payload["refinement"] == result.refinement.value
+    assert_same_keys(payload["stats"], refined.to_json()["stats"])
+    assert_same_keys(payload["stats"]["refinement"], refined.to_json()["stats"]["refinement"])
+    return payload
+
+
+def test_no_refinement_gives_rkp_path_with_the_stats_of_a_refined_call(
+        problem: PlanningProblem, sim: ClosedLoopSimulator, refined: PlanResult) -> None:
+    result = plan(problem, SETTINGS, Deadline.after(30.0), refine=False, sim=sim)
+    assert result.status is PlanStatus.EXACT
+    assert result.refinement is result.stats.refinement.status is RefineStatus.NOT_REQUESTED
+    stats = result.stats
+    assert stats.pruning is None and stats.pruned is None and stats.refined is None
+    assert stats.timings.prune_s is None and stats.timings.solve_s is None
+    assert stats.rkp_path is not None and stats.rkp_path == refined.stats.rkp_path  # same seed
+    assert stats.duration_s == stats.rkp_path.duration_s
+    assert stats.waypoints == stats.rkp_path.waypoints
+    payload = assert_shared_format(result, refined)
+    assert payload["stats"]["refinement"]["status"] == "NOT_REQUESTED"
+    assert result.trajectory is not None
+    assert len(payload["trajectory"]) == len(result.trajectory.t)
+
+
+def test_a_refinement_deadline_already_passed_falls_back_to_the_pruned_path(
+        problem: PlanningProblem, sim: ClosedLoopSimulator, refined: PlanResult) -> None:
+    result = plan(problem, SETTINGS, Deadline.after(30.0), sim=sim, refine_budget=0.0)
+    assert result.status is PlanStatus.EXACT
+    assert result.refinement is RefineStatus.OUT_OF_TIME
+    ref = result.stats.refinement
+    assert ref.reason == "the deadline passed before the solver build"
+    assert ref.ipopt_return is None and ref.nodes is None and ref.certificate is None
+    assert result.stats.pruned == refined.stats.pruned   # the same pruned path, flown
+    assert result.stats.duration_s == result.stats.pruned.duration_s
+    assert result.stats.refined is None
+    assert result.stats.pruning is not None and not result.stats.pruning.cut_short
+    assert_shared_format(result, refined)
+
+
+def test_an_expired_deadline_is_an_outcome_not_an_exception(
+        problem: PlanningProblem, sim: ClosedLoopSimulator, refined: PlanResult) -> None:
+    result = plan(problem, SETTINGS, Deadline(clock()), sim=sim)
+    assert not result.status.is_success
+    assert result.refinement is RefineStatus.NO_PATH
+    assert result.stats.refinement.reason.startswith("no exact path")
+    assert result.stats.pruning is None and result.stats.refined is None
+    assert_shared_format(result, refined)
+
+
+def test_a_short_deadline_returns_a_valid_fallback(
+        problem: PlanningProblem, sim: ClosedLoopSimulator, refined: PlanResult) -> None:
+    # enough for RKP on a quiet machine, not for pruning and refinement
+    budget = 2.0 * refined.stats.rkp.planning_time_s + 0.05
+    result = plan(problem, SETTINGS, Deadline.after(budget), sim=sim)
+    assert_shared_format(result, refined)
+    if not result.status.is_success:   # a loaded machine: RKP itself ran out
+        assert result.refinement is RefineStatus.NO_PATH
+        return
+    assert result.refinement in (RefineStatus.OUT_OF_TIME, RefineStatus.REFINED)
+    if result.refinement is RefineStatus.OUT_OF_TIME:
+        assert result.stats.pruned is not None and result.stats.refined is None
+        assert result.stats.duration_s == result.stats.pruned.duration_s
+        assert result.stats.refinement.reason.startswith("the deadline")
