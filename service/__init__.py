@@ -1,4 +1,5 @@
-"""The application layer: the ``rksp`` CLI now, the REST service (FastAPI) later.
+"""Front ends: the ``rksp`` CLI, the demo and plots now; the REST service (FastAPI)
+with the service issue.
 
-Imports ``planner`` and ``dynamics``.
+Imports ``rksp.mission``, ``rksp.planner`` and ``rksp.dynamics``.
 """

@@ -48,6 +48,29 @@ def test_import_contracts_hold(namespace_tree: dict[str, str]) -> None:
     assert "3 kept, 0 broken" in result.stdout
 
 
+def test_a_wrong_import_breaks_the_contracts(tmp_path: Path) -> None:
+    """The contracts are not vacuous: a core module importing a stage, a stage importing
+    the mission, and the client importing the planner each break one."""
+    tree = tmp_path / "layout"
+    (tree / "rksp").mkdir(parents=True)
+    skip = shutil.ignore_patterns("__pycache__", "*.json")
+    for folder in NAMESPACE:
+        shutil.copytree(ROOT / folder, tree / "rksp" / folder, ignore=skip)
+    shutil.copytree(ROOT / "clients" / "rksp_client", tree / "rksp_client", ignore=skip)
+    (tree / "rksp" / "planner" / "core" / "wrong.py").write_text(
+        "from rksp.planner.lrk import replanner\n")
+    (tree / "rksp" / "planner" / "npo" / "wrong.py").write_text("import rksp.mission.flight\n")
+    (tree / "rksp_client" / "wrong.py").write_text("import rksp.planner.pipeline\n")
+    result = _run(_tool("lint-imports"), "--no-cache",
+                  env=dict(os.environ, PYTHONPATH=str(tree)))
+    assert result.returncode != 0
+    assert "0 kept, 3 broken" in result.stdout, result.stdout
+    for arrow in ("rksp.planner.core.wrong -> rksp.planner.lrk.replanner",
+                  "rksp.planner.npo.wrong -> rksp.mission.flight",
+                  "rksp_client.wrong -> rksp.planner.pipeline"):
+        assert arrow in result.stdout, result.stdout
+
+
 def test_ruff_is_clean() -> None:
     result = _run(_tool("ruff"), "check", *PACKAGES, "tests")
     assert result.returncode == 0, result.stdout + result.stderr

@@ -39,14 +39,13 @@ from rksp.planner.lrk.conflict import LG_OFFSET, detour_points, find_conflict, l
 from rksp.planner.lrk.section_refine import prepare, refine_section
 from rksp.planner.lrk.sections import SectionBuilder
 from rksp.planner.lrk.update import (
+    CallRecord,
     ConflictFigures,
     MethodAttempt,
     ObstacleUpdate,
     RemainingConflict,
     ReplanMethod,
     ReplanResult,
-    ReplanStats,
-    SectionRefinement,
     updated_obstacles,
 )
 
@@ -59,30 +58,6 @@ MAX_REPAIRS = 3          # conflicts repaired in one call, in order along the pl
 
 Outcome = Trajectory | Rejection   # a plan, or why a method gave none
 Tried = list[tuple[ReplanMethod, Outcome]]
-
-
-@dataclass
-class _Call:
-    """One re-planning call in progress: its deadline, the methods 1-2 share of it, and
-    the figures gathered so far (mutable while the call runs; frozen into
-    :class:`ReplanStats` when it returns)."""
-
-    deadline: Deadline
-    local: Deadline
-    plan_ms: float | None = None
-    section_t: tuple[float, float] | None = None
-    refinement: SectionRefinement | None = None
-
-    def ms(self) -> float:
-        """Milliseconds since the call's deadline was created."""
-        return round(1e3 * self.deadline.elapsed(), 2)
-
-    def stats(self, conflict: ConflictFigures | None = None,
-              remaining: RemainingConflict | None = None,
-              resumed_from_t: float | None = None) -> ReplanStats:
-        """The call's figures, assembled once."""
-        return ReplanStats(self.ms(), self.plan_ms, self.section_t, self.refinement,
-                           conflict, remaining, resumed_from_t)
 
 
 @dataclass(frozen=True)
@@ -128,7 +103,7 @@ class Replanner:
         """Check the remaining plan against ``update`` and repair it if needed, by
         ``deadline`` (default: ``budget`` s from now)."""
         deadline = deadline or Deadline.after(self.budget)
-        call = _Call(deadline, deadline.share(LOCAL_SHARE))
+        call = CallRecord(deadline, deadline.share(LOCAL_SHARE))
         static = updated_obstacles(self.problem.scenario.obstacles, update)
         checker = self.sections.checker(static)
         found = find_conflict(plan, t_now, checker, update.moving)
@@ -167,7 +142,7 @@ class Replanner:
                             _attempts(tried), call.stats(conflict, left))
 
     def _repair(self, plan: Trajectory, t_now: float, found: tuple[int, int],
-                static: list[Obstacle], update: ObstacleUpdate, call: _Call
+                static: list[Obstacle], update: ObstacleUpdate, call: CallRecord
                 ) -> tuple[tuple[ReplanMethod, Trajectory] | None, Tried, ConflictFigures]:
         """Repair the conflict ``found`` (CP1, CP2) of ``plan``: (the first method that
         gave a plan and the plan, or None), what was tried, and the conflict's figures."""
@@ -189,7 +164,7 @@ class Replanner:
                 return (method, outcome), tried, figures
         return None, tried, figures
 
-    def _methods(self, c: _Conflict, ls: int, call: _Call) -> Tried:
+    def _methods(self, c: _Conflict, ls: int, call: CallRecord) -> Tried:
         """The four methods of section 3.3 in order, until one gives a plan."""
         sc = self.problem.scenario
         tried: Tried = []
@@ -219,7 +194,7 @@ class Replanner:
                                             ReplanMethod.REACTIVE_LOCAL_TREE_PATH_EXTRACTION))
 
     def _local_methods(self, c: _Conflict, base: Trajectory, ls: int, deadline: Deadline,
-                       call: _Call, names: tuple[ReplanMethod, ReplanMethod]) -> Tried:
+                       call: CallRecord, names: tuple[ReplanMethod, ReplanMethod]) -> Tried:
         """One local tree from ``base`` at ``ls`` towards LG; first its path to LG
         (``names[0]``), else the extraction of its branch nearest LG continued towards the
         frontier local goal LG2, ``LG_OFFSET`` m further (``names[1]``)."""
@@ -252,7 +227,7 @@ class Replanner:
                 base, ls, section, plan, lg2, c.static, c.moving), c.static, c.moving)))
         return outcomes
 
-    def _finish(self, section: Trajectory, t0: float, call: _Call,
+    def _finish(self, section: Trajectory, t0: float, call: CallRecord,
                 join: Callable[[Trajectory], Outcome], static: list[Obstacle],
                 moving: Sequence[MovingObstacle], goal: Goal | None = None) -> Outcome:
         """The plan ``join`` makes with ``section`` (starting at ``t0`` s); when it is one
@@ -282,7 +257,7 @@ class Replanner:
         return better
 
     def _to_goal(self, plan: Trajectory, ls: int, static: list[Obstacle],
-                 moving: Sequence[MovingObstacle], deadline: Deadline, call: _Call,
+                 moving: Sequence[MovingObstacle], deadline: Deadline, call: CallRecord,
                  hints: np.ndarray | None = None) -> Outcome:
         """Local kinodynamic planning from LS straight to the mission's goal ball (near the
         end of a plan, or for a plan that no longer reaches it after a fallback)."""
@@ -304,7 +279,7 @@ class Replanner:
         return new
 
     def _resume(self, plan: Trajectory, version: int, t_now: float, static: list[Obstacle],
-                moving: Sequence[MovingObstacle], call: _Call) -> ReplanResult:
+                moving: Sequence[MovingObstacle], call: CallRecord) -> ReplanResult:
         """The plan no longer reaches the goal (a fallback is being flown): plan from LS
         to the goal, or keep falling back."""
         ls = min(int(np.searchsorted(plan.t, t_now + self.reaction_time)), len(plan.t) - 2)

@@ -10,12 +10,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import StrEnum
 
+from rksp.planner.core.deadline import Deadline
 from rksp.planner.core.outcome import RefineStatus, ReplanStatus
 from rksp.planner.core.scenario import Obstacle
 from rksp.planner.core.trajectory import Trajectory
 from rksp.planner.core.validity import MovingObstacle
 
-__all__ = ["ConflictFigures", "MethodAttempt", "ObstacleUpdate", "RemainingConflict",
+__all__ = ["CallRecord", "ConflictFigures", "MethodAttempt", "ObstacleUpdate", "RemainingConflict",
            "ReplanMethod", "ReplanResult", "ReplanStats", "ReplanStatus", "SectionRefinement",
            "updated_obstacles"]
 
@@ -109,6 +110,31 @@ class ReplanResult:
     method: ReplanMethod | None
     tried: tuple[MethodAttempt, ...]
     stats: ReplanStats
+
+
+@dataclass
+class CallRecord:
+    """One re-planning call in progress: its deadline, the methods 1-2 share of it, and
+    the figures gathered so far (mutable while the call runs, and private to it; frozen
+    into :class:`ReplanStats` once, when it returns)."""
+
+    deadline: Deadline
+    local: Deadline
+    plan_ms: float | None = None
+    section_t: tuple[float, float] | None = None
+    refinement: SectionRefinement | None = None
+
+    def ms(self) -> float:
+        """Milliseconds since the call's deadline was created."""
+        return round(1e3 * self.deadline.elapsed(), 2)
+
+    def stats(self, conflict: ConflictFigures | None = None,
+              remaining: RemainingConflict | None = None,
+              resumed_from_t: float | None = None) -> ReplanStats:
+        """The call's figures, assembled once."""
+        return ReplanStats(self.ms(), self.plan_ms, self.section_t, self.refinement,
+                           conflict, remaining, resumed_from_t)
+
 
 
 def updated_obstacles(known: Sequence[Obstacle], update: ObstacleUpdate) -> list[Obstacle]:

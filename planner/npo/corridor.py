@@ -10,6 +10,24 @@ taken at the midpoint of its warm-start chord and imposed on both of its
 nodes, so the whole chord between the optimised nodes lies in them
 (half-spaces are convex); only the curvature between nodes (tens of cm)
 needs the extra margin added to the clearance.
+
+Why planes: compared with smooth signed-distance constraints they are
+linear (no non-smooth box distances, easy for IPOPT); compared with a convex
+decomposition of the free space they need no geometry beyond closest
+points.  The price is conservatism: within one solve the path cannot move
+round an obstacle's far side.  A trust region (``TRUST`` m per axis around
+the warm start, :mod:`rksp.planner.npo.refine`) keeps the solution where the
+planes were computed (they come from obstacles within ``REACH`` m, more than
+the trust region's reach), and the certificate checks the flown result with
+the exact FCL checker regardless.
+
+A moving obstacle (constant velocity ``v``) gives the plane of its predicted
+position at the interval's warm-start midpoint time, grown by the
+prediction's uncertainty there; the plane then moves with the obstacle, so at
+node ``k``, reached at ``t0 + k T / N``, the constraint is
+``n . p_k - (n . v) (k / N) T >= b``: still linear, now also in the free final
+time ``T``, so a faster solution has to pass where the obstacle will be at
+the new times, not where it was in the warm start.
 """
 
 from __future__ import annotations
