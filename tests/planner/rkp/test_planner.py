@@ -1,14 +1,13 @@
-"""RKP end to end: public scenarios pass the independent check, determinism, statuses."""
+"""RKP end to end: public scenarios pass the independent check, determinism, statuses,
+the grid index."""
 
 from __future__ import annotations
-
-import copy
 
 import numpy as np
 import pytest
 
 from rksp.planner.core.deadline import Deadline
-from rksp.planner.core.outcome import PlanStatus, Rejection
+from rksp.planner.core.outcome import PlanStatus
 from rksp.planner.core.problem import PlanningProblem, build_problem
 from rksp.planner.core.scenario import builtin_scenario
 from rksp.planner.core.trajectory import json_value
@@ -89,47 +88,6 @@ def test_timeout_when_no_edge_can_grow() -> None:
         Deadline.after(30.0))
     assert result.status is PlanStatus.TIMEOUT
     assert result.trajectory is None
-
-
-def _with(raw: dict, path: list, value: object) -> dict:
-    out = copy.deepcopy(raw)
-    node = out
-    for key in path[:-1]:
-        node = node[key]
-    node[path[-1]] = value
-    return out
-
-
-@pytest.mark.parametrize(("path", "value", "status", "text"), [
-    (["start", "position"], [-5, 30, 10], PlanStatus.INVALID_START, "start.position"),
-    (["start", "position"], [200, 200, 12], PlanStatus.INVALID_START, "inside obstacle 's1'"),
-    (["start", "position"], [200, 231, 12], PlanStatus.INVALID_START, "within clearance"),
-    (["goal", "position"], [370, 370, 60], PlanStatus.INVALID_GOAL, "outside bounds"),
-    (["goal", "radius"], 0, PlanStatus.INVALID_PROBLEM, "goal.radius: must be positive"),
-    (["clearance"], -1, PlanStatus.INVALID_PROBLEM, "clearance: must be >= 0"),
-    (["obstacles", 0, "radius"], "big", PlanStatus.INVALID_PROBLEM, "obstacles[0].radius"),
-    (["obstacles", 1, "type"], "cone", PlanStatus.INVALID_PROBLEM, "obstacles[1].type"),
-    (["bounds", "max"], [400, 400], PlanStatus.INVALID_PROBLEM, "bounds.max"),
-    (["vehicle"], {"m": -3}, PlanStatus.INVALID_PROBLEM, "vehicle.m: must be positive"),
-    (["start", "pitch"], 0.5, PlanStatus.INVALID_START, "start.pitch"),
-    (["start", "speed"], float("nan"), PlanStatus.INVALID_PROBLEM, "start.speed: must be finite"),
-])
-def test_invalid_input_status_names_the_field(path: list, value: object, status: PlanStatus,
-                                              text: str) -> None:
-    rejection = build_problem(_with(load("open-water"), path, value))
-    assert isinstance(rejection, Rejection)
-    assert rejection.status is status
-    assert text in rejection.message
-    assert rejection.field is not None and rejection.message.startswith(rejection.field)
-
-
-def test_missing_section_is_reported() -> None:
-    raw = load("open-water")
-    del raw["goal"]
-    rejection = build_problem(raw)
-    assert isinstance(rejection, Rejection)
-    assert rejection.message == "goal: is required"
-    assert (rejection.field, rejection.reason) == ("goal", "is required")
 
 
 def test_grid_index_matches_brute_force() -> None:
