@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -205,8 +206,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``rksp`` console script."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    if getattr(args, "time_budget", 1.0) <= 0:
-        parser.error("--time-budget must be positive")
+    for name in ("time_budget", "refine_budget", "replan_budget"):
+        value = getattr(args, name, None)
+        if value is not None and not (math.isfinite(value) and value > 0):
+            parser.error(f"--{name.replace('_', '-')} must be a positive number of seconds,"
+                         f" got {value}")
     if getattr(args, "max_iterations", 1) < 1:
         parser.error("--max-iterations must be >= 1")
     return int(args.handler(args))

@@ -13,7 +13,8 @@ to LG); 4. reactive-local tree path extraction (that tree's branch, towards
 LG2).  The local trees sample a box around the section with a share of
 their samples near detour points beside the conflict.  Every new section is
 spliced continuously in state and checked in space-time
-(:mod:`rksp.planner.lrk.sections`); if all fail, the safe fallback manoeuvre.
+(:mod:`rksp.planner.lrk.sections`); if all fail, the safest checked fallback manoeuvre
+(:mod:`rksp.planner.lrk.fallback`), which says whether it is clear.
 
 Reaction-time rule: LS is the plan's sample ``reaction_time`` seconds
 (default ``REACTION_TIME``) after the request time - the re-planning
@@ -130,10 +131,11 @@ class Replanner:
             current = repaired[1]
             remaining = find_conflict(current, t_now, checker, update.moving)
         if method is None:
-            return ReplanResult(ReplanStatus.NO_SAFE_REPLAN,
-                                self.sections.fallback(plan, t_now, found[0]), version + 1,
-                                ReplanMethod.FALLBACK_TURN_AWAY, _attempts(tried),
-                                call.stats(conflict))
+            fallback, figures = self.sections.fallback(plan, t_now, found[0], static,
+                                                       update.moving)
+            return ReplanResult(ReplanStatus.NO_SAFE_REPLAN, fallback, version + 1,
+                                ReplanMethod.FALLBACK, _attempts(tried),
+                                call.stats(conflict, fallback=figures))
         left = None
         if remaining is not None:
             cp1_t = float(current.t[remaining[0]])
@@ -289,11 +291,11 @@ class Replanner:
             return ReplanResult(ReplanStatus.REPLANNED, outcome, version + 1, method,
                                 (MethodAttempt(method, True, "LS to the goal"),),
                                 call.stats(resumed_from_t=float(plan.t[ls])))
-        return ReplanResult(ReplanStatus.NO_SAFE_REPLAN,
-                            self.sections.fallback(plan, t_now, len(plan.t) - 1), version + 1,
-                            ReplanMethod.FALLBACK_TURN_AWAY,
-                            (MethodAttempt(method, False, outcome.reason),),
-                            call.stats(resumed_from_t=float(plan.t[ls])))
+        fallback, figures = self.sections.fallback(plan, t_now, len(plan.t) - 1, static,
+                                                   moving)
+        return ReplanResult(ReplanStatus.NO_SAFE_REPLAN, fallback, version + 1,
+                            ReplanMethod.FALLBACK, (MethodAttempt(method, False, outcome.reason),),
+                            call.stats(resumed_from_t=float(plan.t[ls]), fallback=figures))
 
 
 def _attempts(tried: Tried) -> tuple[MethodAttempt, ...]:

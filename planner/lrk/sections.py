@@ -1,5 +1,6 @@
 """The pieces LRK builds a repaired plan from: local trees, splices, the way back
-onto the old plan, the reactive methods' evasive edge and the fallback manoeuvre.
+onto the old plan, the reactive methods' evasive edge, and the checked fallback
+manoeuvre spliced in.
 
 Every piece starts from a state of the plan it continues (the closed-loop
 state with the plan's actuator positions), so a splice is continuous in
@@ -25,6 +26,8 @@ from rksp.planner.core.scenario import Obstacle
 from rksp.planner.core.trajectory import Trajectory
 from rksp.planner.core.validity import MovingObstacle, ValidityChecker, first_conflict
 from rksp.planner.lrk.conflict import arc_length
+from rksp.planner.lrk.fallback import safest_fallback
+from rksp.planner.lrk.update import FallbackFigures
 from rksp.planner.npo.follow import WaypointFollower
 from rksp.planner.rkp.motion import MotionValidator
 from rksp.planner.rkp.planner import RKPlanner, RKPResult, RKPSettings, Start
@@ -32,8 +35,6 @@ from rksp.planner.rkp.sampler import Sampler
 
 REJOIN_SPACING = 40.0    # m between the old plan's points re-flown after a section
 REJOIN_AHEAD = 60.0      # m: nearer rejoin points are dropped (two turning radii)
-FALLBACK_SPEED = 0.5     # m/s, slow steerage speed of the fallback manoeuvre
-FALLBACK_TIME = 60.0     # s of fallback manoeuvre returned
 EVADE_TIME = 20.0        # s of the reactive methods' evasive edge
 JOIN_TIME = 120.0        # s: longest tracking flight until back on the old plan
 JOIN_POSITION = 0.05     # m: back on the old plan (with JOIN_ANGLE, JOIN_SPEED)
@@ -188,15 +189,17 @@ class SectionBuilder:
         base = self.splice(plan, now, [piece(roll.states, roll.controls, self.sim.dt)])
         return base, len(base.t) - 1
 
-    def fallback(self, plan: Trajectory, t_now: float, conflict_index: int) -> Trajectory:
-        """Slow to ``FALLBACK_SPEED``, hold depth and turn 90 deg away from the conflict,
-        for ``FALLBACK_TIME`` s."""
+    def fallback(self, plan: Trajectory, t_now: float, conflict_index: int,
+                 static: list[Obstacle], moving: Sequence[MovingObstacle]
+                 ) -> tuple[Trajectory, FallbackFigures]:
+        """The plan up to now, then the safest checked fallback manoeuvre
+        (:func:`rksp.planner.lrk.fallback.safest_fallback`), turning away from the sample
+        ``conflict_index``; and what was found of it."""
         now = int(np.searchsorted(plan.t, t_now))
-        x = plan.states[now]
-        reference = np.array([x[PSI] - _away(plan, now, conflict_index) * np.pi / 2, x[2],
-                              FALLBACK_SPEED])
-        roll = self.sim.rollout(self.root(plan, now), reference, int(FALLBACK_TIME / self.sim.dt))
-        return self.splice(plan, now, [piece(roll.states, roll.controls, self.sim.dt)])
+        manoeuvre, figures = safest_fallback(self.sim, self.root(plan, now),
+                                             float(plan.t[now]), -_away(plan, now, conflict_index),
+                                             self.checker(static), moving)
+        return self.splice(plan, now, [manoeuvre]), figures
 
 
 def piece(states: np.ndarray, controls: np.ndarray, dt: float) -> Trajectory:

@@ -16,8 +16,9 @@ from rksp.planner.core.scenario import Obstacle
 from rksp.planner.core.trajectory import Trajectory
 from rksp.planner.core.validity import MovingObstacle
 
-__all__ = ["CallRecord", "ConflictFigures", "MethodAttempt", "ObstacleUpdate", "RemainingConflict",
-           "ReplanMethod", "ReplanResult", "ReplanStats", "ReplanStatus", "SectionRefinement",
+__all__ = ["CallRecord", "ConflictFigures", "FallbackFigures", "FallbackManoeuvre",
+           "MethodAttempt", "ObstacleUpdate", "RemainingConflict", "ReplanMethod",
+           "ReplanResult", "ReplanStats", "ReplanStatus", "SectionRefinement",
            "updated_obstacles"]
 
 
@@ -28,7 +29,18 @@ class ReplanMethod(StrEnum):
     LOCAL_TREE_PATH_EXTRACTION = "local_tree_path_extraction"
     REACTIVE_KINODYNAMIC_PLANNING = "reactive_kinodynamic_planning"
     REACTIVE_LOCAL_TREE_PATH_EXTRACTION = "reactive_local_tree_path_extraction"
-    FALLBACK_TURN_AWAY = "fallback_turn_away"
+    FALLBACK = "fallback_manoeuvre"
+
+
+class FallbackManoeuvre(StrEnum):
+    """The candidate manoeuvres of the safe fallback (:mod:`rksp.planner.lrk.fallback`)."""
+
+    TURN_AWAY = "turn_away"
+    TURN_OTHER_WAY = "turn_other_way"
+    SLOW_AHEAD = "slow_ahead"
+    CLIMB = "climb"
+    DIVE = "dive"
+    STOP = "stop"
 
 
 @dataclass(frozen=True)
@@ -85,10 +97,26 @@ class SectionRefinement:
 
 
 @dataclass(frozen=True)
+class FallbackFigures:
+    """The fallback returned: which manoeuvre, whether it is clear of every obstacle over
+    its whole length (in space-time), else the time to its first conflict (s); its
+    smallest sampled distance to an obstacle (m, None without obstacles or when not
+    clear); how many of the candidates flown were clear."""
+
+    manoeuvre: FallbackManoeuvre
+    clear: bool
+    time_to_conflict_s: float | None
+    min_clearance_m: float | None
+    candidates_clear: int
+    candidates: int
+
+
+@dataclass(frozen=True)
 class ReplanStats:
     """A call's figures: latency of the whole call and time to the repaired plan (ms),
     the new section's time span (s), its refinement, the conflict repaired first, one
-    left over, and, for a call that resumed a fallback, the LS it planned from (s)."""
+    left over, for a call that resumed a fallback the LS it planned from (s), and the
+    fallback manoeuvre returned when no method repaired the conflict."""
 
     latency_ms: float
     plan_ms: float | None = None
@@ -97,6 +125,7 @@ class ReplanStats:
     conflict: ConflictFigures | None = None
     remaining_conflict: RemainingConflict | None = None
     resumed_from_t: float | None = None
+    fallback: FallbackFigures | None = None
 
 
 @dataclass(frozen=True)
@@ -130,10 +159,11 @@ class CallRecord:
 
     def stats(self, conflict: ConflictFigures | None = None,
               remaining: RemainingConflict | None = None,
-              resumed_from_t: float | None = None) -> ReplanStats:
+              resumed_from_t: float | None = None,
+              fallback: FallbackFigures | None = None) -> ReplanStats:
         """The call's figures, assembled once."""
         return ReplanStats(self.ms(), self.plan_ms, self.section_t, self.refinement,
-                           conflict, remaining, resumed_from_t)
+                           conflict, remaining, resumed_from_t, fallback)
 
 
 

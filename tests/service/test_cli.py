@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from rksp.planner.core.scenario import builtin_scenario
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -60,9 +62,19 @@ def test_missing_file_and_bad_json_exit_2(tmp_path: Path) -> None:
     assert result.returncode == 2 and "not valid JSON" in result.stderr
 
 
-def test_non_positive_budget_is_rejected() -> None:
-    result = rksp("plan", "open-water", "--time-budget", "0")
-    assert result.returncode == 2 and "--time-budget must be positive" in result.stderr
+@pytest.mark.parametrize(("option", "value"), [
+    ("--time-budget", "0"), ("--time-budget", "-1"), ("--time-budget", "nan"),
+    ("--time-budget", "inf"), ("--refine-budget", "nan"), ("--refine-budget", "0")])
+def test_a_budget_must_be_a_positive_finite_number(option: str, value: str) -> None:
+    result = rksp("plan", "open-water", option, value)
+    assert result.returncode == 2
+    assert f"{option} must be a positive number of seconds, got" in result.stderr
+
+
+def test_replan_budget_must_be_a_positive_finite_number() -> None:
+    result = rksp("simulate", "unknown-static", "--replan-budget", "nan")
+    assert result.returncode == 2
+    assert "--replan-budget must be a positive number of seconds" in result.stderr
 
 
 def test_simulate_writes_run_json_and_plot(tmp_path: Path) -> None:

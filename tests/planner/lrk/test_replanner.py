@@ -18,7 +18,12 @@ from rksp.planner.lrk.conflict import detour_points, find_conflict
 from rksp.planner.lrk.replanner import Replanner
 from rksp.planner.lrk.section_refine import refine_section
 from rksp.planner.lrk.sections import join_error
-from rksp.planner.lrk.update import MethodAttempt, ObstacleUpdate, ReplanMethod
+from rksp.planner.lrk.update import (
+    FallbackManoeuvre,
+    MethodAttempt,
+    ObstacleUpdate,
+    ReplanMethod,
+)
 from rksp.planner.pipeline import plan
 from rksp.planner.rkp.planner import RKPSettings
 from tests.trajectory_check import signed_distance
@@ -106,25 +111,64 @@ def test_static_obstacle_on_the_path_is_avoided_by_method_1(setting: tuple) -> N
     _assert_repaired(raw, traj, result.trajectory, result.stats.conflict.ls_t, [blocker])
 
 
-def test_no_way_through_gives_fallback_with_time_to_conflict(setting: tuple) -> None:
-    _, problem, traj = setting
-    k = int(np.searchsorted(traj.t, 250.0))
-    wall = {"id": "wall", "type": "box", "center": traj.states[k, :3].tolist(),
-            "size": [3000.0, 3000.0, 300.0], "yaw": 0.0}
-    wall["size"] = [40.0, 3000.0, 300.0] if abs(np.cos(traj.states[k, 5])) > 0.7 \
-        else [3000.0, 40.0, 300.0]
-    update = ObstacleUpdate(static=(parse_obstacle(wall, "wall"),))
+def _corridor(traj: Trajectory, t_now: float, side: float, ahead: float) -> list[dict]:
+    """A dead end around the vehicle at ``t_now``: walls ``side`` m to its left and right
+    from 300 m behind to ``ahead`` m in front, and a wall across at ``ahead`` m; every wall
+    4 m thick and through the whole depth."""
+    k = int(np.searchsorted(traj.t, t_now))
+    x, psi = traj.states[k], float(traj.states[k, 5])
+    forward, left = np.array([np.cos(psi), np.sin(psi)]), np.array([-np.sin(psi), np.cos(psi)])
+    depth = [x[0], x[1], 50.0]
+
+    def wall(ident: str, centre: np.ndarray, length: float, across: bool) -> dict:
+        size = [4.0, length, 300.0] if across else [length, 4.0, 300.0]
+        return {"id": ident, "type": "box", "center": [*centre.tolist(), depth[2]],
+                "size": size, "yaw": psi}
+
+    back, length = -300.0, ahead + 300.0
+    middle = (back + ahead) / 2
+    return [wall("left", x[:2] + middle * forward + (side + 2.0) * left, length, False),
+            wall("right", x[:2] + middle * forward - (side + 2.0) * left, length, False),
+            wall("end", x[:2] + (ahead + 2.0) * forward, 2 * side + 8.0, True)]
+
+
+def _fallback_of(problem: PlanningProblem, traj: Trajectory, walls: list[dict]):
+    update = ObstacleUpdate(static=tuple(parse_obstacle(w, w["id"]) for w in walls))
     result = Replanner(problem, budget=1.0).replan(traj, 1, 100.0, update)
-    assert result.status is ReplanStatus.NO_SAFE_REPLAN
-    assert result.method is ReplanMethod.FALLBACK_TURN_AWAY
-    assert result.tried and result.tried[0].method is ReplanMethod.LOCAL_KINODYNAMIC_PLANNING
-    assert result.stats.conflict.time_to_conflict_s > 0.0
-    fallback = result.trajectory
-    now = int(np.searchsorted(fallback.t, 100.0))
-    tail = fallback.states[now:]
-    assert tail[-1, 6] < 0.7                                  # slowed down
-    assert abs(tail[-1, 2] - tail[0, 2]) < 2.0                # held depth
-    assert abs(np.sin(tail[-1, 5] - tail[0, 5])) > 0.9        # turned about 90 deg
+    assert result.status is ReplanStatus.NO_SAFE_REPLAN, result.tried
+    assert result.method is ReplanMethod.FALLBACK
+    assert [a.method for a in result.tried][:1] == [ReplanMethod.LOCAL_KINODYNAMIC_PLANNING]
+    assert not any(a.succeeded for a in result.tried)
+    assert result.stats.conflict is not None and result.stats.conflict.time_to_conflict_s > 0
+    figures = result.stats.fallback
+    assert figures is not None and figures.candidates == len(FallbackManoeuvre)
+    now = int(np.searchsorted(result.trajectory.t, 100.0))
+    assert np.array_equal(result.trajectory.states[:now + 1], traj.states[:now + 1])
+    tail = result.trajectory.states[now:]
+    assert result.trajectory.t[-1] - result.trajectory.t[now] == pytest.approx(60.0)
+    gaps = np.min([signed_distance(tail[:, :3], w) for w in walls], axis=0)
+    return figures, gaps, result.trajectory.t[now:] - 100.0
+
+
+def test_dead_end_every_method_fails_and_the_fallback_is_checked_clear(setting: tuple) -> None:
+    raw, problem, traj = setting
+    figures, gaps, _ = _fallback_of(problem, traj, _corridor(traj, 100.0, 18.0, 45.0))
+    # the 90 deg turns meet the side walls; slowing down or stopping stays clear
+    assert figures.clear and figures.time_to_conflict_s is None
+    assert figures.manoeuvre in (FallbackManoeuvre.SLOW_AHEAD, FallbackManoeuvre.STOP)
+    assert gaps.min() >= raw["clearance"]                 # independent signed distance
+    assert figures.min_clearance_m is not None and figures.min_clearance_m >= raw["clearance"]
+
+
+def test_a_fallback_that_cannot_be_clear_says_so(setting: tuple) -> None:
+    raw, problem, traj = setting
+    # walls 4 m to the sides and 14 m ahead: even stopping coasts into the end wall
+    figures, gaps, t = _fallback_of(problem, traj, _corridor(traj, 100.0, 4.0, 14.0))
+    assert not figures.clear and figures.candidates_clear == 0
+    assert figures.time_to_conflict_s is not None and figures.time_to_conflict_s > 0
+    # the conflict it reports is real, and not before the time it gives
+    inside = np.nonzero(gaps < raw["clearance"])[0]
+    assert len(inside) and t[inside[0]] >= figures.time_to_conflict_s - 1.0
 
 
 def test_crossing_moving_obstacle_is_avoided_in_space_time(setting: tuple) -> None:
