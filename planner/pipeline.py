@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from rksp.dynamics.simulator import NX, ClosedLoopSimulator
+from rksp.dynamics.state import PSI
 from rksp.planner.core.deadline import Deadline
 from rksp.planner.core.outcome import PlanStatus, RefineStatus
 from rksp.planner.core.problem import PlanningProblem
@@ -108,8 +109,9 @@ def _result(rkp: RKPResult, started: float, refinement: Refinement,
     pruning = None
     if pruned is not None:
         trajectory, waypoints, pruning = pruned
-    if refinement.trajectory is not None:
+    if refinement.trajectory is not None and waypoints is not None:
         trajectory = refinement.trajectory
+        waypoints = _waypoints_on(trajectory, waypoints)
     stats = PlanStats(
         rkp=rkp.stats, pruning=pruning, refinement=refinement.stats,
         rkp_path=_figures(rkp.trajectory, rkp.waypoints),
@@ -124,6 +126,20 @@ def _result(rkp: RKPResult, started: float, refinement: Refinement,
         waypoints=None if waypoints is None else len(waypoints.positions))
     return PlanResult(rkp.status, refinement.status, rkp.message, trajectory, waypoints,
                       stats, rkp.tree_edges)
+
+
+def _waypoints_on(trajectory: Trajectory, waypoints: Waypoints) -> Waypoints:
+    """The pruned path's waypoints carried onto the refined ``trajectory``: each one is the
+    refined sample nearest to it (in order along the plan), with that sample's position,
+    yaw and time, so a waypoint's time is when the refined plan passes it."""
+    positions = trajectory.states[:, :3]
+    index, chosen = 0, []
+    for point in waypoints.positions:
+        index += int(np.argmin(np.linalg.norm(positions[index:] - point, axis=1)))
+        chosen.append(index)
+    at = np.asarray(chosen)
+    return Waypoints(positions[at].copy(), trajectory.states[at, PSI].copy(),
+                     trajectory.t[at].copy())
 
 
 def _unrefined(status: RefineStatus, reason: str) -> Refinement:

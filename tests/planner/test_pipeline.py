@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from typing import Any
 
+import numpy as np
 import pytest
 
 from rksp.dynamics.simulator import ClosedLoopSimulator
@@ -107,3 +108,17 @@ def test_a_short_deadline_returns_a_valid_fallback(
         assert result.stats.pruned is not None and result.stats.refined is None
         assert result.stats.duration_s == result.stats.pruned.duration_s
         assert result.stats.refinement.reason.startswith("the deadline")
+
+
+def test_refined_waypoints_are_where_and_when_the_refined_plan_passes(
+        refined: PlanResult) -> None:
+    traj, waypoints = refined.trajectory, refined.waypoints
+    assert traj is not None and waypoints is not None
+    assert len(waypoints.positions) == refined.stats.pruned.waypoints  # type: ignore[union-attr]
+    assert waypoints.times[0] == 0.0
+    assert (np.diff(waypoints.times) > 0).all() and waypoints.times[-1] <= traj.t[-1]
+    for position, yaw, t in zip(waypoints.positions, waypoints.headings, waypoints.times,
+                                strict=True):
+        k = int(np.searchsorted(traj.t, t))
+        assert traj.t[k] == t
+        assert np.array_equal(traj.states[k, :3], position) and traj.states[k, 5] == yaw
