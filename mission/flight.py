@@ -23,6 +23,7 @@ import numpy as np
 from rksp.dynamics.tracking import FineStepper, lqr_gain, path_frame_error
 from rksp.mission.interface import PlannerInterface
 from rksp.mission.sonar import sensed
+from rksp.planner.core.flyability import FlyabilityReport, check_flyable
 from rksp.planner.core.outcome import Rejection, ReplanStatus
 from rksp.planner.core.problem import PlanningProblem
 from rksp.planner.core.scenario import Obstacle
@@ -45,8 +46,9 @@ class MissionStatus(StrEnum):
 
 @dataclass(frozen=True)
 class ReplanRecord:
-    """One re-plan of the mission: when (s), why, what came back, and how long the call
-    took as the mission loop saw it (ms)."""
+    """One re-plan of the mission: when (s), why, what came back, how long the call took
+    as the mission loop saw it (ms), and whether the plan it returned passed the
+    flyability check (None when the plan was unchanged)."""
 
     t: float
     trigger: str
@@ -55,13 +57,16 @@ class ReplanRecord:
     latency_ms: float
     plan_ms: float | None
     refinement: SectionRefinement | None
+    flyable: bool | None
 
 
 @dataclass(frozen=True)
 class MissionStats:
     """A mission's figures (the seed's Table 2 columns among them): why it failed (if it
     did), local paths re-planned, the initial plan's tree size and length (m), the
-    executed path's length (m) and duration (s)."""
+    executed path's length (m) and duration (s), and the flyability check of the
+    executed flight against the true world (every static obstacle, hidden ones too, and
+    the moving ones where they really were)."""
 
     reason: str | None
     replanned_local_paths: int
@@ -69,6 +74,7 @@ class MissionStats:
     initial_path_length_m: float | None
     path_cost_m: float
     duration_s: float
+    flyability: FlyabilityReport | None = None
 
 
 @dataclass(frozen=True)
@@ -141,8 +147,10 @@ def _replan(planner: PlannerInterface, trajectory: Trajectory, version: int, t: 
     started = time.perf_counter()
     result = planner.replan(trajectory, version, t, update)
     latency = round(1e3 * (time.perf_counter() - started), 1)
+    report = result.stats.flyability
     return result, ReplanRecord(round(t, 2), trigger, result.status, result.method, latency,
-                                result.stats.plan_ms, result.stats.refinement)
+                                result.stats.plan_ms, result.stats.refinement,
+                                None if report is None else report.passed)
 
 
 def _section(trajectory: Trajectory, span: tuple[float, float] | None) -> np.ndarray:
@@ -152,6 +160,20 @@ def _section(trajectory: Trajectory, span: tuple[float, float] | None) -> np.nda
         return trajectory.states[:, :3].copy()
     first, last = np.searchsorted(trajectory.t, span)
     return trajectory.states[first:last + 1, :3].copy()
+
+
+def executed_flyability(problem: PlanningProblem, t: np.ndarray, states: np.ndarray,
+                        applied: np.ndarray) -> FlyabilityReport | None:
+    """The flyability check of an executed flight (``applied`` (N-1, 3) controls, the
+    last one held at the end) against every obstacle of the scenario where it really
+    is: known and hidden static ones, moving ones on their true tracks."""
+    if len(t) < 2:
+        return None
+    sc = problem.scenario
+    flight = Trajectory(t, states, np.vstack([applied, applied[-1:]]))
+    truth = [MovingObstacle(ob, 0.0) for ob in sc.moving_obstacles]
+    return check_flyable(flight, problem, static=[*sc.obstacles, *sc.unknown_obstacles],
+                         moving=truth, growth=0.0)
 
 
 def _failed(reason: Rejection) -> MissionResult:
@@ -214,9 +236,11 @@ def fly_mission(problem: PlanningProblem, planner: PlannerInterface, seed: int =
         stalled = f"not in the goal ball after {max_time:g} s"
     status = MissionStatus.REACHED if reached else MissionStatus.STALLED
     length = float(np.linalg.norm(np.diff(states[:, :3], axis=0), axis=1).sum())
+    controls = np.asarray(applied).reshape(-1, 3)
     stats = MissionStats(stalled, sum(r.status is ReplanStatus.REPLANNED for r in replans),
                          initial.offspring_vertices, initial.path_length_m, round(length, 3),
-                         round(times[-1], 3))
-    return MissionResult(status, np.asarray(times), states, np.asarray(applied),
+                         round(times[-1], 3), executed_flyability(problem, np.asarray(times),
+                                                                  states, controls))
+    return MissionResult(status, np.asarray(times), states, controls,
                          tuple(replans), stats, initial.trajectory.states[:, :3].copy(),
                          tuple(sections))

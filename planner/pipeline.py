@@ -19,6 +19,7 @@ import numpy as np
 from rksp.dynamics.simulator import NX, ClosedLoopSimulator
 from rksp.dynamics.state import PSI
 from rksp.planner.core.deadline import Deadline
+from rksp.planner.core.flyability import FlyabilityReport, check_flyable
 from rksp.planner.core.outcome import PlanStatus, RefineStatus
 from rksp.planner.core.problem import PlanningProblem
 from rksp.planner.core.trajectory import PathFigures, Trajectory, Waypoints, json_value
@@ -43,7 +44,8 @@ class PlanTimings:
 class PlanStats:
     """Figures of a planning call, the same fields however it ended (None where a stage
     did not run): RKP's, the pruning's and the refinement's own; the figures of the RKP,
-    pruned and refined paths; the timings; and those of the plan returned."""
+    pruned and refined paths; the timings; and those of the plan returned, with the
+    flyability check of its every sample (:mod:`rksp.planner.core.flyability`)."""
 
     rkp: RKPStats
     pruning: PruneStats | None
@@ -55,6 +57,7 @@ class PlanStats:
     path_length_m: float | None
     duration_s: float | None
     waypoints: int | None
+    flyability: FlyabilityReport | None
 
 
 @dataclass(frozen=True)
@@ -101,10 +104,10 @@ def _as_plan(path: PrunedPath, dt: float) -> tuple[Trajectory, Waypoints]:
     return trajectory, Waypoints(path.waypoints, path.headings, times)
 
 
-def _result(rkp: RKPResult, started: float, refinement: Refinement,
+def _result(problem: PlanningProblem, rkp: RKPResult, started: float, refinement: Refinement,
             pruned: tuple[Trajectory, Waypoints, PruneStats] | None = None) -> PlanResult:
-    """The plan: the refined trajectory, else the pruned path, else RKP's; its stats
-    assembled once from the stages that ran."""
+    """The plan: the refined trajectory, else the pruned path, else RKP's, checked for
+    flyability; its stats assembled once from the stages that ran."""
     trajectory, waypoints = rkp.trajectory, rkp.waypoints
     pruning = None
     if pruned is not None:
@@ -112,6 +115,7 @@ def _result(rkp: RKPResult, started: float, refinement: Refinement,
     if refinement.trajectory is not None and waypoints is not None:
         trajectory = refinement.trajectory
         waypoints = _waypoints_on(trajectory, waypoints)
+    report = None if trajectory is None else check_flyable(trajectory, problem)
     stats = PlanStats(
         rkp=rkp.stats, pruning=pruning, refinement=refinement.stats,
         rkp_path=_figures(rkp.trajectory, rkp.waypoints),
@@ -123,7 +127,8 @@ def _result(rkp: RKPResult, started: float, refinement: Refinement,
                             round(time.perf_counter() - started, 3)),
         path_length_m=None if trajectory is None else round(trajectory.length, 3),
         duration_s=None if trajectory is None else round(trajectory.duration, 3),
-        waypoints=None if waypoints is None else len(waypoints.positions))
+        waypoints=None if waypoints is None else len(waypoints.positions),
+        flyability=report)
     return PlanResult(rkp.status, refinement.status, rkp.message, trajectory, waypoints,
                       stats, rkp.tree_edges)
 
@@ -160,13 +165,13 @@ def plan(problem: PlanningProblem, settings: RKPSettings, deadline: Deadline,
     sim = sim or ClosedLoopSimulator(problem.vehicle)
     rkp = RKPlanner(problem, settings, sim).solve(deadline)
     if not rkp.status.is_success or rkp.trajectory is None or rkp.waypoints is None:
-        return _result(rkp, started, _unrefined(
+        return _result(problem, rkp, started, _unrefined(
             RefineStatus.NO_PATH, f"no exact path to refine: RKP gave {rkp.status.value}"))
     if not refine:
-        return _result(rkp, started, _unrefined(RefineStatus.NOT_REQUESTED,
+        return _result(problem, rkp, started, _unrefined(RefineStatus.NOT_REQUESTED,
                                                 "the caller asked for no refinement"))
     path, prune_stats = prune(problem, rkp.trajectory, rkp.waypoints, deadline)
     warm, waypoints = _as_plan(path, sim.dt)
     u_start = sim.initial_state(problem.start_state)[NX:NX + 3]
     refinement = refine_path(problem, warm, u_start, deadline.within(refine_budget))
-    return _result(rkp, started, refinement, (warm, waypoints, prune_stats))
+    return _result(problem, rkp, started, refinement, (warm, waypoints, prune_stats))

@@ -26,6 +26,7 @@ from typing import Any
 from rksp.mission.flight import MissionStatus, ReplanRecord, fly_mission
 from rksp.mission.interface import InProcessPlanner
 from rksp.planner.core.deadline import Deadline
+from rksp.planner.core.flyability import FlyabilityReport
 from rksp.planner.core.outcome import PlanStatus, ReplanStatus
 from rksp.planner.core.problem import PlanningProblem, build_problem
 from rksp.planner.core.scenario import builtin_names, builtin_scenario
@@ -120,7 +121,15 @@ def _plan_lines(result: PlanResult) -> list[str]:
     else:
         lines.append(f"not refined: {refinement.status.value}"
                      + (f" ({refinement.reason})" if refinement.reason else ""))
+    if stats.flyability is not None:
+        lines.append(_flyability_line(stats.flyability))
     return lines
+
+
+def _flyability_line(report: FlyabilityReport) -> str:
+    """``flyable: every sample within the limits``, or what is not."""
+    return ("flyable: every sample within the limits" if report.passed
+            else f"NOT FLYABLE: {report.reason}")
 
 
 def _simulate(args: argparse.Namespace) -> int:
@@ -139,6 +148,8 @@ def _simulate(args: argparse.Namespace) -> int:
           f" {mission.stats.replanned_local_paths} local paths re-planned,"
           f" {mission.stats.duration_s:.0f} s flown"
           + (f" ({mission.stats.reason})" if mission.stats.reason else ""))
+    if mission.stats.flyability is not None:
+        print(f"executed flight {_flyability_line(mission.stats.flyability)}")
     for r in mission.replans:
         if r.status is not ReplanStatus.STILL_VALID:
             print(f"  t={r.t:.0f} s {r.trigger}: {r.status.value} ({_replan_line(r)})")
@@ -151,6 +162,8 @@ def _replan_line(r: ReplanRecord) -> str:
     if r.plan_ms is not None:
         line += f"plan {r.plan_ms:.0f} ms, "
     line += f"call {r.latency_ms:.0f} ms"
+    if r.flyable is not None:
+        line += "; plan flyable" if r.flyable else "; plan NOT FLYABLE"
     refinement = r.refinement
     if refinement is not None:
         line += (f"; section refined {refinement.before_s:.0f} s -> "

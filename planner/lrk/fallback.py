@@ -99,8 +99,9 @@ def safest_fallback(sim: ClosedLoopSimulator, root: np.ndarray, t_now: float, aw
             scored, key=lambda s: np.inf if s[0] is None else s[0])
         figures = FallbackFigures(manoeuvre, True, None, distance, len(clear), len(flown))
     else:
-        manoeuvre, roll, _, conflict = max(flown, key=lambda f: f[3])
-        figures = FallbackFigures(manoeuvre, False, round(float(roll.t[conflict]), 2), None,
-                                  0, len(flown))
+        latest = max(range(len(flown)), key=lambda i: flown[i][3] or 0)
+        manoeuvre, roll, _, conflict = flown[latest]
+        figures = FallbackFigures(manoeuvre, False, round(float(roll.t[conflict or 0]), 2),
+                                  None, 0, len(flown))
     controls = np.vstack([roll.controls, roll.controls[-1:]])
     return Trajectory(roll.t, roll.states, controls), figures

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rksp.planner.core.deadline import Deadline
+from rksp.planner.core.flyability import check_flyable
 from rksp.planner.core.outcome import RefineStatus, Rejection, ReplanStatus
 from rksp.planner.core.problem import Goal, PlanningProblem
 from rksp.planner.core.scenario import Obstacle
@@ -131,17 +132,25 @@ class Replanner:
             current = repaired[1]
             remaining = find_conflict(current, t_now, checker, update.moving)
         if method is None:
-            fallback, figures = self.sections.fallback(plan, t_now, found[0], static,
-                                                       update.moving)
+            fallback, manoeuvre = self.sections.fallback(plan, t_now, found[0], static,
+                                                         update.moving)
+            self._check(call, fallback, static, update.moving)
             return ReplanResult(ReplanStatus.NO_SAFE_REPLAN, fallback, version + 1,
                                 ReplanMethod.FALLBACK, _attempts(tried),
-                                call.stats(conflict, fallback=figures))
+                                call.stats(conflict, fallback=manoeuvre))
         left = None
         if remaining is not None:
             cp1_t = float(current.t[remaining[0]])
             left = RemainingConflict(cp1_t, round(cp1_t - t_now, 2))
+        self._check(call, current, static, update.moving)
         return ReplanResult(ReplanStatus.REPLANNED, current, version + 1, method,
                             _attempts(tried), call.stats(conflict, left))
+
+    def _check(self, call: CallRecord, plan: Trajectory, static: list[Obstacle],
+               moving: Sequence[MovingObstacle]) -> None:
+        """The flyability check of the whole plan a call returns (section, join and rest)
+        against the obstacles it knows, the moving ones at each sample's time."""
+        call.flyability = check_flyable(plan, self.problem, static=static, moving=moving)
 
     def _repair(self, plan: Trajectory, t_now: float, found: tuple[int, int],
                 static: list[Obstacle], update: ObstacleUpdate, call: CallRecord
@@ -288,11 +297,13 @@ class Replanner:
         outcome = self._to_goal(plan, ls, static, moving, call.deadline, call)
         method = ReplanMethod.LOCAL_KINODYNAMIC_PLANNING
         if isinstance(outcome, Trajectory):
+            self._check(call, outcome, static, moving)
             return ReplanResult(ReplanStatus.REPLANNED, outcome, version + 1, method,
                                 (MethodAttempt(method, True, "LS to the goal"),),
                                 call.stats(resumed_from_t=float(plan.t[ls])))
         fallback, figures = self.sections.fallback(plan, t_now, len(plan.t) - 1, static,
                                                    moving)
+        self._check(call, fallback, static, moving)
         return ReplanResult(ReplanStatus.NO_SAFE_REPLAN, fallback, version + 1,
                             ReplanMethod.FALLBACK, (MethodAttempt(method, False, outcome.reason),),
                             call.stats(resumed_from_t=float(plan.t[ls]), fallback=figures))

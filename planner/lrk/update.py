@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from enum import StrEnum
 
 from rksp.planner.core.deadline import Deadline
+from rksp.planner.core.flyability import FlyabilityReport
 from rksp.planner.core.outcome import RefineStatus, ReplanStatus
 from rksp.planner.core.scenario import Obstacle
 from rksp.planner.core.trajectory import Trajectory
@@ -116,7 +117,8 @@ class ReplanStats:
     """A call's figures: latency of the whole call and time to the repaired plan (ms),
     the new section's time span (s), its refinement, the conflict repaired first, one
     left over, for a call that resumed a fallback the LS it planned from (s), and the
-    fallback manoeuvre returned when no method repaired the conflict."""
+    fallback manoeuvre returned when no method repaired the conflict; and the flyability
+    check of the whole plan returned (None when it is unchanged, STILL_VALID)."""
 
     latency_ms: float
     plan_ms: float | None = None
@@ -126,6 +128,7 @@ class ReplanStats:
     remaining_conflict: RemainingConflict | None = None
     resumed_from_t: float | None = None
     fallback: FallbackFigures | None = None
+    flyability: FlyabilityReport | None = None
 
 
 @dataclass(frozen=True)
@@ -152,6 +155,7 @@ class CallRecord:
     plan_ms: float | None = None
     section_t: tuple[float, float] | None = None
     refinement: SectionRefinement | None = None
+    flyability: FlyabilityReport | None = None
 
     def ms(self) -> float:
         """Milliseconds since the call's deadline was created."""
@@ -163,7 +167,7 @@ class CallRecord:
               fallback: FallbackFigures | None = None) -> ReplanStats:
         """The call's figures, assembled once."""
         return ReplanStats(self.ms(), self.plan_ms, self.section_t, self.refinement,
-                           conflict, remaining, resumed_from_t, fallback)
+                           conflict, remaining, resumed_from_t, fallback, self.flyability)
 
 
 
