@@ -5,6 +5,11 @@ command, their slew is limited to ``fin_rate_max`` and their deflection
 saturates at ``+-fin_max`` (+-15 deg, Table 1).  Thrust follows a
 first-order lag of ``thrust_tau`` and is held inside
 ``[thrust_min, thrust_max]``.  All limits live in ``vehicle.toml``.
+
+The steepest thrust change that lag allows, the full range over one time
+constant (:func:`thrust_rate_max`, 40 N/s on the default vehicle), is the
+thrust slew limit of everything else that applies controls (the tracker,
+the mission's plant) and of the flyability check.
 """
 
 from __future__ import annotations
@@ -12,9 +17,29 @@ from __future__ import annotations
 import math
 
 import casadi as ca
+import numpy as np
 
 from rksp.dynamics.parameters import VehicleParameters
-from rksp.dynamics.state import Expr
+from rksp.dynamics.state import Expr, U
+
+
+def thrust_rate_max(p: VehicleParameters) -> float:
+    """The thrust slew limit (N/s): the thrust range over the propeller's time constant,
+    the steepest rate of its first-order lag."""
+    return (p.thrust_max - p.thrust_min) / p.thrust_tau
+
+
+def slew_limits(p: VehicleParameters, dt: float) -> tuple[float, float, float]:
+    """Largest change (rad, rad, N) of rudder, elevator and thrust in ``dt`` s."""
+    return p.fin_rate_max * dt, p.fin_rate_max * dt, thrust_rate_max(p) * dt
+
+
+def trimmed(p: VehicleParameters, x: np.ndarray) -> np.ndarray:
+    """The actuators a run starts with at vehicle state ``x``: fins centred (rad) and the
+    thrust (N) that balances the surge drag at its speed, within the thrust limits."""
+    u = float(x[U])
+    return np.array([0.0, 0.0, float(np.clip(-p.Xuu * u * abs(u), p.thrust_min,
+                                              p.thrust_max))])
 
 
 def _clip(value: Expr, low: float | Expr, high: float | Expr) -> Expr:

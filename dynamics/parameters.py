@@ -155,6 +155,13 @@ class VehicleParameters:
         """Buoyancy ``W + net_buoyancy`` in N."""
         return self.W + self.net_buoyancy
 
+    @property
+    def max_speed(self) -> float:
+        """Top surge speed in m/s: the steady speed at full thrust, where
+        ``thrust_max + Xuu u |u| = 0``, i.e. ``sqrt(thrust_max / -Xuu)``
+        (0 without forward thrust; needs ``Xuu < 0``)."""
+        return math.sqrt(max(self.thrust_max, 0.0) / -self.Xuu)
+
     @classmethod
     def default(cls) -> VehicleParameters:
         """The documented default vehicle of ``vehicle.toml``."""
@@ -175,14 +182,23 @@ class VehicleParameters:
             if name not in known:
                 raise ParameterError(name, "unknown vehicle parameter")
             if isinstance(value, bool) or not isinstance(value, int | float):
-                raise ParameterError(name, f"must be a number, got {value!r}")
-            clean[name] = float(value)
+                raise ParameterError(name, f"must be a number, got {type(value).__name__}")
+            try:
+                clean[name] = float(value)
+            except OverflowError:
+                raise ParameterError(name, "must be finite, got an integer beyond the"
+                                           " float range") from None
         updated = dataclasses.replace(self, **clean)
         updated.validate()
         return updated
 
     def validate(self) -> None:
-        """Check finiteness and the physical rules; raise :class:`ParameterError`."""
+        """Check finiteness and the physical rules; raise :class:`ParameterError`.
+
+        The rules: masses, inertias, limits and time constants positive; added masses
+        <= 0 and surge drag ``Xuu`` < 0; ``thrust_max > thrust_min``; fins below 90 deg
+        and the pitch command below 45 deg; a cruise speed below :attr:`max_speed`.
+        """
         for f in dataclasses.fields(self):
             if not math.isfinite(getattr(self, f.name)):
                 raise ParameterError(f.name, "must be finite")
@@ -202,6 +218,10 @@ class VehicleParameters:
             raise ParameterError("fin_max", "must be below 90 deg")
         if self.pitch_cmd_max >= math.radians(45.0):
             raise ParameterError("pitch_cmd_max", "must be below 45 deg (model assumption)")
+        if self.cruise_speed >= self.max_speed:
+            raise ParameterError("cruise_speed", f"{self.cruise_speed:g} m/s is beyond reach:"
+                                 f" the steady speed at thrust_max is {self.max_speed:.4g} m/s"
+                                 " (sqrt(thrust_max / -Xuu))")
 
 
 @lru_cache(maxsize=1)

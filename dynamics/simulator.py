@@ -19,7 +19,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from rksp.dynamics.actuators import actuator_step
+from rksp.dynamics.actuators import actuator_step, trimmed
 from rksp.dynamics.autopilot import N_INTEGRATORS, AutopilotGains, autopilot
 from rksp.dynamics.compiled import (
     C_BACKEND,
@@ -32,7 +32,7 @@ from rksp.dynamics.guidance import line_of_sight
 from rksp.dynamics.integrator import rk4
 from rksp.dynamics.model import auv_ode
 from rksp.dynamics.parameters import VehicleParameters
-from rksp.dynamics.state import NU, NX, U
+from rksp.dynamics.state import NU, NX
 
 NS = NX + NU + N_INTEGRATORS
 #: what a rollout's 3-vector reference means: autopilot references
@@ -95,8 +95,7 @@ class ClosedLoopSimulator:
         for the current surge speed, integrators empty."""
         s = np.zeros(NS)
         s[:NX] = x
-        p = self.params
-        s[NX + 2] = np.clip(-p.Xuu * x[U] * abs(x[U]), p.thrust_min, p.thrust_max)
+        s[NX:NX + 3] = trimmed(self.params, x)
         return s
 
     def _rollout_function(self, n_steps: int, batch: int) -> ca.Function:

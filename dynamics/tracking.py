@@ -8,7 +8,8 @@ optimised trajectory, expressed in the path frame (position error rotated
 by the reference heading).  The gain comes from the discrete Riccati
 equation of the model linearised at straight, level cruise.  The flown
 samples (states and the controls actually applied, clipped to the fin and
-thrust limits and to the fin rate limit) are the refined trajectory.
+thrust limits and to the fin and thrust slew limits of
+:mod:`rksp.dynamics.actuators`) are the refined trajectory.
 
 The reference between shooting nodes is the model integrated from each node
 under that interval's control, at the same fine step.
@@ -23,6 +24,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from rksp.dynamics.actuators import slew_limits, thrust_rate_max
 from rksp.dynamics.compiled import NativeFunction, compile_native
 from rksp.dynamics.integrator import rk4
 from rksp.dynamics.model import auv_ode
@@ -117,7 +119,7 @@ def track(p: VehicleParameters, nodes: np.ndarray, controls: np.ndarray, T: floa
     ref = np.asarray(reference)
     lo = np.array([-p.fin_max, -p.fin_max, p.thrust_min])
     hi = np.array([p.fin_max, p.fin_max, p.thrust_max])
-    slew = np.array([p.fin_rate_max * step, p.fin_rate_max * step, np.inf])
+    slew = np.array(slew_limits(p, step))
     x, previous = nodes[0].copy(), np.asarray(u_start, dtype=float)
     flown, applied = [x.copy()], []
     for j in range(n * m):
@@ -139,22 +141,23 @@ TRACK_CHUNK = 100
 @lru_cache(maxsize=8)
 def _tracking_rollout(p: VehicleParameters) -> tuple[ca.Function, NativeFunction | None]:
     """``TRACK_CHUNK`` steps of feed-forward plus LQR tracking, as one function of
-    ``([x; u_prev] (15), [u_ff; x_ref; h; vec(K)] (52 x n))`` giving
-    ``[x_next; u_applied]`` (15 x n); the step ``h`` (s) and gain ``K`` are per step."""
+    ``([x; u_prev] (15), [u_ff; x_ref; h; h_slew; vec(K)] (53 x n))`` giving
+    ``[x_next; u_applied]`` (15 x n); the step ``h`` (s), the step ``h_slew`` (s) the
+    change from the previous control is limited over, and the gain ``K`` are per step."""
     x, previous = ca.SX.sym("x", NX), ca.SX.sym("u_prev", NU)
     feed_forward, ref = ca.SX.sym("u_ff", NU), ca.SX.sym("x_ref", NX)
-    h, gain = ca.SX.sym("h"), ca.SX.sym("K", NU, NX)
+    h, h_slew, gain = ca.SX.sym("h"), ca.SX.sym("h_slew"), ca.SX.sym("K", NU, NX)
     e = x - ref
     c, s = ca.cos(ref[PSI]), ca.sin(ref[PSI])
     rotated = ca.vertcat(c * e[0] + s * e[1], -s * e[0] + c * e[1], e[2:PSI],
                          ca.atan2(ca.sin(e[PSI]), ca.cos(e[PSI])), e[PSI + 1:])
     u = feed_forward - gain @ rotated
-    slew = ca.vertcat(p.fin_rate_max * h, p.fin_rate_max * h, 1e9)
+    slew = ca.vertcat(p.fin_rate_max, p.fin_rate_max, thrust_rate_max(p)) * h_slew
     u = ca.fmin(ca.fmax(u, previous - slew), previous + slew)
     u = ca.fmin(ca.fmax(u, ca.DM([-p.fin_max, -p.fin_max, p.thrust_min])),
                 ca.DM([p.fin_max, p.fin_max, p.thrust_max]))
     x_next = rk4(auv_ode(p), x, u, h, FINE_SUBSTEPS)
-    per_step = ca.vertcat(feed_forward, ref, h, gain.reshape((-1, 1)))
+    per_step = ca.vertcat(feed_forward, ref, h, h_slew, gain.reshape((-1, 1)))
     step = ca.Function("track_step", [ca.vertcat(x, previous), per_step],
                        [ca.vertcat(x_next, u)])
     roll = step.mapaccum("track_rollout", TRACK_CHUNK)
@@ -162,18 +165,20 @@ def _tracking_rollout(p: VehicleParameters) -> tuple[ca.Function, NativeFunction
 
 
 def track_reference(p: VehicleParameters, x0: np.ndarray, u_prev: np.ndarray,
-                    t: np.ndarray, states: np.ndarray, controls: np.ndarray
-                    ) -> tuple[np.ndarray, np.ndarray]:
+                    t: np.ndarray, states: np.ndarray, controls: np.ndarray,
+                    previous_step: float = np.inf) -> tuple[np.ndarray, np.ndarray]:
     """Fly a reference (sample times ``t`` (N,) s, ``states`` (N, 12), ``controls`` (N, 3)
     held over each step) from ``x0`` with the LQR tracker (gain of the step rounded to
-    0.01 s), the actuators at ``u_prev`` before the first step: flown states (N, 12),
-    applied controls (N-1, 3)."""
+    0.01 s), the actuators at ``u_prev``, held for ``previous_step`` s, before the first
+    step: flown states (N, 12), applied controls (N-1, 3).  A change of control is held
+    to the slew limits over the shorter of the steps either side of it."""
     symbolic, native = _tracking_rollout(p)
     steps = np.diff(t)
     n = len(steps)
     rounded, which = np.unique(np.round(steps, 2), return_inverse=True)
     gains = np.array([lqr_gain(p, float(h)).reshape(-1, order="F") for h in rounded])
-    block = np.hstack([controls[:n], states[:n], steps[:, None],
+    slew_steps = np.minimum(steps, np.concatenate([[previous_step], steps[:-1]]))
+    block = np.hstack([controls[:n], states[:n], steps[:, None], slew_steps[:, None],
                        gains[which]])
     chunks = -(-n // TRACK_CHUNK)
     block = np.vstack([block, np.repeat(block[-1:], chunks * TRACK_CHUNK - n, axis=0)])

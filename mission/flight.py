@@ -1,7 +1,8 @@
 """Closed-loop mission simulation: plan, fly, sense, re-plan (scenarios 2 and 3 of the seed).
 
 The vehicle flies its current plan with the plan's controls as feed-forward
-plus the LQR feedback of :mod:`rksp.dynamics.tracking`, at the plan's own step.
+plus the LQR feedback of :mod:`rksp.dynamics.tracking`, at the plan's own step,
+through the actuators' amplitude and slew limits.
 Every ``SENSE_PERIOD`` seconds the sonar (:mod:`rksp.mission.sonar`) reveals
 unknown static obstacles and moving obstacles (which really move); a new
 detection, ``MOVING_UPDATE_PERIOD`` seconds with a moving obstacle in view, a
@@ -20,6 +21,8 @@ from typing import Any
 
 import numpy as np
 
+from rksp.dynamics.actuators import slew_limits, trimmed
+from rksp.dynamics.parameters import VehicleParameters
 from rksp.dynamics.tracking import FineStepper, lqr_gain, path_frame_error
 from rksp.mission.interface import PlannerInterface
 from rksp.mission.sonar import sensed
@@ -142,6 +145,32 @@ class _Sonar:
         return ObstacleUpdate(static=tuple(self.revealed.values()), moving=reports)
 
 
+class _Plant:
+    """The simulated vehicle: it flies a plan's control as feed-forward plus LQR feedback
+    on the deviation from the plan's state, through the actuator limits (amplitude, and
+    fin and thrust slew from the control it applied before, trimmed at the start)."""
+
+    def __init__(self, vehicle: VehicleParameters, x0: np.ndarray) -> None:
+        self.vehicle = vehicle
+        self.stepper = FineStepper(vehicle)
+        self.low = np.array([-vehicle.fin_max, -vehicle.fin_max, vehicle.thrust_min])
+        self.high = np.array([vehicle.fin_max, vehicle.fin_max, vehicle.thrust_max])
+        self.previous = trimmed(vehicle, x0)
+        self.last_step = np.inf
+
+    def fly(self, x: np.ndarray, feed_forward: np.ndarray, reference: np.ndarray,
+            step: float) -> tuple[np.ndarray, np.ndarray]:
+        """One step of ``step`` s from ``x``: the next state and the control applied."""
+        gain = lqr_gain(self.vehicle, round(step, 6))
+        u = feed_forward - gain @ path_frame_error(x, reference)
+        # a change between two held controls, over the shorter of the steps either side
+        slew = np.array(slew_limits(self.vehicle, min(step, self.last_step)))
+        u = np.clip(np.clip(u, self.previous - slew, self.previous + slew), self.low,
+                    self.high)
+        self.previous, self.last_step = u, step
+        return self.stepper(x, u, step), u
+
+
 def _replan(planner: PlannerInterface, trajectory: Trajectory, version: int, t: float,
             trigger: str, update: ObstacleUpdate) -> tuple[ReplanResult, ReplanRecord]:
     started = time.perf_counter()
@@ -190,11 +219,9 @@ def fly_mission(problem: PlanningProblem, planner: PlannerInterface, seed: int =
     if isinstance(initial, Rejection):
         return _failed(initial)
     trajectory, version = initial.trajectory, initial.version
-    goal, sonar, stepper = problem.goal, _Sonar(problem), FineStepper(problem.vehicle)
-    p = problem.vehicle
-    lo, hi = np.array([-p.fin_max, -p.fin_max, p.thrust_min]), np.array(
-        [p.fin_max, p.fin_max, p.thrust_max])
+    goal, sonar = problem.goal, _Sonar(problem)
     x, t, next_ping = trajectory.states[0].copy(), 0.0, 0.0
+    plant = _Plant(problem.vehicle, x)
     executed, times, applied = [x.copy()], [0.0], []
     replans: list[ReplanRecord] = []
     sections: list[np.ndarray] = []
@@ -222,10 +249,7 @@ def fly_mission(problem: PlanningProblem, planner: PlannerInterface, seed: int =
             stalled = "the plan ended outside the goal ball"
             break
         step = float(trajectory.t[k + 1] - trajectory.t[k])
-        gain = lqr_gain(p, round(step, 6))
-        u = np.clip(trajectory.controls[k] - gain @ path_frame_error(x, trajectory.states[k]),
-                    lo, hi)
-        x = stepper(x, u, step)
+        x, u = plant.fly(x, trajectory.controls[k], trajectory.states[k], step)
         t += step
         executed.append(x.copy())
         applied.append(u)

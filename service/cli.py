@@ -69,7 +69,8 @@ def _read_scenario(source: str) -> Any:
     except FileNotFoundError:
         raise SystemExit(_fail(f"{source}: no such file, nor a built-in scenario"
                                f" ({', '.join(builtin_names())})")) from None
-    except json.JSONDecodeError as err:
+    except (json.JSONDecodeError, ValueError) as err:
+        # ValueError: e.g. an integer of more digits than Python converts
         raise SystemExit(_fail(f"{source}: not valid JSON ({err})")) from None
 
 

@@ -18,9 +18,12 @@ Tolerances (:class:`FlyabilityLimits`, all overridable).  The Euler rates may pa
 their limits by ``rate_tolerance`` = 5 %, as the NPO certificate and the verifier
 allow: the rate loops overshoot their references by a few per cent.  The actuators
 clip fins and thrust exactly and the autopilot holds pitch 0.5 deg inside its
-limit, so their upper limits get only ``slack`` = 1e-4 (relative) for rounding
-(times written to 1 us move a slew over a 0.1 s step by 1e-5), ``thrust_min``
-none.  The thrust slew limit defaults to the
+limit, so their upper limits get only ``slack`` = 1e-4 (relative) for rounding,
+``thrust_min`` none.  Slews (fin rate, thrust slew) may pass by ``slew_tolerance``
+= 5 %, as the verifier allows: a change between two held controls is measured
+over the step before it, and where pieces of a spliced plan have different steps
+(a refined section's 0.098 s beside the simulators' 0.1 s) the actuator that
+made the change may have had the longer one.  The thrust slew limit defaults to the
 thrust range over the thrust time constant, the first-order lag's steepest rate
 (20 N / 0.5 s = 40 N/s on the default vehicle, the verifier's figure): the vehicle
 table has none.  Dynamic consistency: 1e-3 m, 1e-4 rad, 1e-3 m/s, 1e-3 rad/s.  On
@@ -47,6 +50,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from rksp.dynamics.actuators import thrust_rate_max, trimmed
 from rksp.dynamics.compiled import compile_function
 from rksp.dynamics.integrator import rk4
 from rksp.dynamics.model import auv_ode, euler_rates
@@ -65,7 +69,6 @@ from rksp.dynamics.state import (
     VELOCITY,
     Q,
     R,
-    U,
 )
 from rksp.planner.core.problem import PlanningProblem
 from rksp.planner.core.scenario import Obstacle
@@ -101,6 +104,7 @@ class FlyabilityLimits:
     thrust_slew_max_n_s: float
     rate_tolerance: float = 0.05             # relative, on the Euler pitch and yaw rates
     slack: float = 1e-4                      # relative, on pitch, fins and thrust
+    slew_tolerance: float = 0.05             # relative, on fin rate and thrust slew
     position_tolerance_m: float = 1e-3
     attitude_tolerance_rad: float = 1e-4
     velocity_tolerance_m_s: float = 1e-3
@@ -115,7 +119,7 @@ class FlyabilityLimits:
             yaw_rate_max_rad_s=vehicle.yaw_rate_max, fin_max_rad=vehicle.fin_max,
             fin_rate_max_rad_s=vehicle.fin_rate_max, thrust_min_n=vehicle.thrust_min,
             thrust_max_n=vehicle.thrust_max,
-            thrust_slew_max_n_s=(vehicle.thrust_max - vehicle.thrust_min) / vehicle.thrust_tau)
+            thrust_slew_max_n_s=thrust_rate_max(vehicle))
         return dataclasses.replace(limits, **overrides)
 
 
@@ -297,20 +301,12 @@ def _actuators(trajectory: Trajectory, limits: FlyabilityLimits, initial: np.nda
     return [_check("fin", "deg", DEG * np.abs(u[:, fins]).max(axis=1), DEG * limits.fin_max_rad,
                    "<=", t, tolerance=slack),
             _check("fin_rate", "deg/s", DEG * change[:, fins].max(axis=1),
-                   DEG * limits.fin_rate_max_rad_s, "<=", t, tolerance=slack),
+                   DEG * limits.fin_rate_max_rad_s, "<=", t, tolerance=limits.slew_tolerance),
             _check("thrust_max", "N", u[:, THRUST], limits.thrust_max_n, "<=", t,
                    tolerance=slack),
             _check("thrust_min", "N", u[:, THRUST], limits.thrust_min_n, ">=", t),
             _check("thrust_slew", "N/s", change[:, THRUST], limits.thrust_slew_max_n_s, "<=", t,
-                   tolerance=slack)]
-
-
-def trim_control(vehicle: VehicleParameters, state: np.ndarray) -> np.ndarray:
-    """The actuators as the simulator starts them at ``state``: fins centred (rad),
-    thrust (N) balancing the surge drag at its speed, within the thrust limits."""
-    u = float(state[U])
-    thrust = np.clip(-vehicle.Xuu * u * abs(u), vehicle.thrust_min, vehicle.thrust_max)
-    return np.array([0.0, 0.0, thrust])
+                   tolerance=limits.slew_tolerance)]
 
 
 def check_flyable(trajectory: Trajectory, problem: PlanningProblem, *,
@@ -329,7 +325,7 @@ def check_flyable(trajectory: Trajectory, problem: PlanningProblem, *,
     moving : moving obstacles, each predicted at every sample's time.
     limits : instead of ``FlyabilityLimits.of(problem.vehicle)``.
     initial_control : rudder (rad), elevator (rad), thrust (N) acting before ``t[0]``;
-        default :func:`trim_control` at the first state (every plan, re-plan and
+        default :func:`rksp.dynamics.actuators.trimmed` at the first state (every plan, re-plan and
         flight starts so); its change to ``controls[0]`` is a slew over the first step.
         Pass ``controls[0]`` to leave that change unchecked.
     growth : uncertainty growth (m/s) of the moving obstacles' predictions.
@@ -349,7 +345,7 @@ def check_flyable(trajectory: Trajectory, problem: PlanningProblem, *,
         raise ValueError(f"need t (N,), states (N, {NX}), controls (N, {NU}), N >= 1: {shapes}")
     limits = limits or FlyabilityLimits.of(problem.vehicle)
     if initial_control is None:
-        initial_control = trim_control(problem.vehicle, trajectory.states[0])
+        initial_control = trimmed(problem.vehicle, trajectory.states[0])
     checks = (*_geometry(trajectory, problem, static, moving, growth),
               *_motion(trajectory, limits),
               *_actuators(trajectory, limits, np.asarray(initial_control, dtype=float)),

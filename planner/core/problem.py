@@ -4,6 +4,11 @@
 or a :class:`~rksp.planner.core.outcome.Rejection` (status, field and reason);
 it never raises on bad input.  The problem's :class:`Goal` is the region a
 plan must end in (OMPL's goal region), optionally with a heading.
+
+Beyond the format's ranges, a problem needs a start speed the vehicle can
+fly (at most its steady speed at full thrust) and a start and a goal at least
+:data:`BOUNDS_MARGIN` inside the bounds (0.5 m horizontally, 2 m in depth), where
+every stage can work.
 """
 
 from __future__ import annotations
@@ -19,6 +24,15 @@ from rksp.dynamics.state import NX, PSI, THETA, U
 from rksp.planner.core.outcome import PlanStatus, Rejection
 from rksp.planner.core.scenario import Scenario, ScenarioError, parse_scenario
 from rksp.planner.core.validity import ValidityChecker
+
+#: m the start and the goal must lie inside the bounds, per axis (x, y, z): the band
+#: every stage works in.  Horizontally NPO's 0.5 m: the OCP holds every node, the
+#: pinned start node too, 0.5 m inside (``ocp.BOUND_MARGIN``), so a start closer
+#: fails every refinement.  In depth RKP's 2 m: the steer holds its depth command
+#: 2 m inside (``Steer.depth_margin``), so a small goal ball centred closer to the
+#: surface or the depth bound is out of its reach (APPROXIMATE), and a start on the
+#: depth bound grew no edge at all (TIMEOUT).
+BOUNDS_MARGIN = np.array([0.5, 0.5, 2.0])
 
 
 @dataclass(frozen=True)
@@ -73,9 +87,29 @@ def _start_state(scenario: Scenario) -> np.ndarray:
     return x
 
 
+def _start_motion_problem(scenario: Scenario, vehicle: VehicleParameters) -> Rejection | None:
+    """A start pitch beyond the vehicle's limit or a start speed beyond its top speed."""
+    if abs(scenario.start_pitch) > vehicle.pitch_cmd_max:
+        return Rejection(f"|{scenario.start_pitch:g}| rad exceeds the pitch limit"
+                         f" {vehicle.pitch_cmd_max:.4f} rad", PlanStatus.INVALID_START,
+                         "start.pitch")
+    if scenario.start_speed > vehicle.max_speed:
+        return Rejection(f"{scenario.start_speed:g} m/s exceeds the vehicle's top speed"
+                         f" {vehicle.max_speed:.4f} m/s (steady speed at thrust_max)",
+                         PlanStatus.INVALID_START, "start.speed")
+    return None
+
+
 def _point_problem(point: np.ndarray, checker: ValidityChecker) -> str | None:
+    """Why ``point`` (m) cannot be a start or goal, or None."""
     if not checker.in_bounds(point)[0]:
         return f"{np.round(point, 3).tolist()} is outside bounds"
+    inner = np.minimum(point - checker.bounds_min, checker.bounds_max - point)
+    short = np.nonzero(inner < BOUNDS_MARGIN)[0]
+    if len(short):
+        axis = int(short[0])
+        return (f"{np.round(point, 3).tolist()} is {inner[axis]:.3g} m from the bounds along"
+                f" {'xyz'[axis]} (must be >= {BOUNDS_MARGIN[axis]:g} m inside)")
     if not checker.point_valid(point):
         distance = checker.distance(point)
         nearest = checker.nearest_obstacle(point)
@@ -98,10 +132,9 @@ def build_problem(raw: Mapping[str, Any] | Scenario) -> PlanningProblem | Reject
         vehicle = VehicleParameters.default().with_overrides(scenario.vehicle)
     except ParameterError as err:
         return Rejection(err.reason, PlanStatus.INVALID_PROBLEM, f"vehicle.{err.field}")
-    if abs(scenario.start_pitch) > vehicle.pitch_cmd_max:
-        return Rejection(f"|{scenario.start_pitch:g}| rad exceeds the pitch limit"
-                         f" {vehicle.pitch_cmd_max:.4f} rad", PlanStatus.INVALID_START,
-                         "start.pitch")
+    rejection = _start_motion_problem(scenario, vehicle)
+    if rejection:
+        return rejection
     checker = ValidityChecker(scenario.obstacles, scenario.clearance, scenario.bounds_min,
                               scenario.bounds_max)
     reason = _point_problem(scenario.start_position, checker)

@@ -219,7 +219,8 @@ class Replanner:
                                   c.hints)
         outcomes: Tried = []
         if tree.status.is_success and tree.trajectory is not None:
-            outcome = self._finish(tree.trajectory, float(base.t[ls]), call,
+            outcome = self._finish(tree.trajectory, float(base.t[ls]),
+                                   self.sections.actuators(base, ls), call,
                                    lambda section: self.sections.rejoin(
                                        base, ls, section, plan, c.lg, c.static, c.moving),
                                    c.static, c.moving)
@@ -234,18 +235,22 @@ class Replanner:
             return outcomes
         lg2 = local_goal(plan, c.lg, self.sections.checker(c.static))
         outcomes.append((names[1], self._finish(
-            tree.trajectory, float(base.t[ls]), call, lambda section: self.sections.rejoin(
+            tree.trajectory, float(base.t[ls]), self.sections.actuators(base, ls), call,
+            lambda section: self.sections.rejoin(
                 base, ls, section, plan, lg2, c.static, c.moving), c.static, c.moving)))
         return outcomes
 
-    def _finish(self, section: Trajectory, t0: float, call: CallRecord,
+    def _finish(self, section: Trajectory, t0: float, actuators: np.ndarray, call: CallRecord,
                 join: Callable[[Trajectory], Outcome], static: list[Obstacle],
                 moving: Sequence[MovingObstacle], goal: Goal | None = None) -> Outcome:
-        """The plan ``join`` makes with ``section`` (starting at ``t0`` s); when it is one
+        """The plan ``join`` makes with ``section`` (starting at ``t0`` s, the actuators at
+        ``actuators`` before it); when it is one
         and the deadline allows, the plan with the section refined by NPO instead, if
         that one also joins (checked in space-time: the OCP keeps clear of the moving
-        obstacles at its nodes only).  Records the time to the plan and the new
-        section's time span."""
+        obstacles at its nodes only) and its splice is flyable, or the plain one is not
+        either (the flyability check over the section and the way back onto the old
+        plan; the returned plan's own check, in the call's stats, says what is left).
+        Records the time to the plan and the new section's time span."""
         plain = join(section)
         if isinstance(plain, Rejection):
             return plain
@@ -254,11 +259,17 @@ class Replanner:
         if not self.refine:
             return plain
         refined, figures = refine_section(self.problem, section, static, goal, call.deadline,
-                                          moving, t0)
+                                          moving, t0, actuators)
         call.refinement = figures
         if refined is None:
             return plain
         better = join(refined)
+        if not isinstance(better, Rejection):
+            # the refined splice only when it is flyable, or no worse off than the plain one
+            flaw = self.sections.unflyable(better, t0, refined.duration, static, moving)
+            if flaw is not None and self.sections.unflyable(plain, t0, section.duration,
+                                                            static, moving) is None:
+                better = flaw
         if isinstance(better, Rejection):
             call.refinement = dataclasses.replace(
                 figures, status=RefineStatus.JOIN_FAILED,
@@ -277,7 +288,8 @@ class Replanner:
                                   static, moving, deadline, hints)
         if not tree.status.is_success or tree.trajectory is None:
             return Rejection(f"local tree did not reach the goal ({tree.status.value})")
-        return self._finish(tree.trajectory, float(plan.t[ls]), call,
+        return self._finish(tree.trajectory, float(plan.t[ls]),
+                            self.sections.actuators(plan, ls), call,
                             lambda section: self._joined_at_goal(plan, ls, section, moving),
                             static, moving, self.problem.goal)
 

@@ -18,6 +18,8 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Sequence
 
+import numpy as np
+
 from rksp.dynamics.parameters import VehicleParameters
 from rksp.planner.core.deadline import Deadline
 from rksp.planner.core.outcome import RefineStatus
@@ -51,9 +53,11 @@ def section_nodes(duration: float) -> int | None:
 
 def refine_section(problem: PlanningProblem, section: Trajectory, static: list[Obstacle],
                    goal: Goal | None, deadline: Deadline,
-                   moving: Sequence[MovingObstacle] = (), t0: float = 0.0
+                   moving: Sequence[MovingObstacle] = (), t0: float = 0.0,
+                   actuators: np.ndarray | None = None
                    ) -> tuple[Trajectory | None, SectionRefinement]:
-    """Refine ``section`` (its first state is LS, at ``t0`` s) towards ``goal`` (default: a
+    """Refine ``section`` (its first state is LS, at ``t0`` s; the actuators at
+    ``actuators`` before it, default its first control) towards ``goal`` (default: a
     ball of ``SECTION_GOAL_RADIUS`` around its end) by ``deadline``, clear of ``static``
     and, at the nodes' times, of ``moving``: the refined section (or None) and the
     refinement's figures, which name the outcome."""
@@ -75,7 +79,8 @@ def refine_section(problem: PlanningProblem, section: Trajectory, static: list[O
         problem.vehicle, section.states[0].copy(),
         ValidityChecker(static, sc.clearance, sc.bounds_min, sc.bounds_max))
     warm = Trajectory(section.t - section.t[0], section.states, section.controls)
-    result = refine(local, warm, section.controls[0], deadline, nodes, moving, t0)
+    u_start = section.controls[0] if actuators is None else actuators
+    result = refine(local, warm, u_start, deadline, nodes, moving, t0)
     stats = result.stats
     figures = SectionRefinement(
         result.status, stats.reason, before,

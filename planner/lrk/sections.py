@@ -20,6 +20,7 @@ from rksp.dynamics.simulator import NX, ClosedLoopSimulator
 from rksp.dynamics.state import PSI
 from rksp.dynamics.tracking import track_reference, warm_up_tracker
 from rksp.planner.core.deadline import Deadline
+from rksp.planner.core.flyability import check_flyable
 from rksp.planner.core.outcome import Rejection
 from rksp.planner.core.problem import Goal, PlanningProblem
 from rksp.planner.core.scenario import Obstacle
@@ -37,6 +38,7 @@ REJOIN_SPACING = 40.0    # m between the old plan's points re-flown after a sect
 REJOIN_AHEAD = 60.0      # m: nearer rejoin points are dropped (two turning radii)
 EVADE_TIME = 20.0        # s of the reactive methods' evasive edge
 JOIN_TIME = 120.0        # s: longest tracking flight until back on the old plan
+JOIN_MARGIN = 10.0       # s past the longest join that a spliced plan's check covers
 JOIN_POSITION = 0.05     # m: back on the old plan (with JOIN_ANGLE, JOIN_SPEED)
 JOIN_ANGLE = 0.005       # rad
 JOIN_SPEED = 0.01        # m/s, and rad/s for the rates
@@ -62,10 +64,18 @@ class SectionBuilder:
         return ValidityChecker(obstacles, sc.clearance, sc.bounds_min, sc.bounds_max)
 
     def root(self, plan: Trajectory, index: int) -> np.ndarray:
-        """The closed-loop state (19) of ``plan`` at sample ``index``."""
+        """The closed-loop state (19) of ``plan`` at sample ``index``: its vehicle state,
+        and the actuators where the control held over the step before left them (trimmed
+        at the first sample), so a piece flown from here slews from them."""
         s = self.sim.initial_state(plan.states[index])
-        s[NX:NX + 3] = plan.controls[index]
+        if index > 0:
+            s[NX:NX + 3] = plan.controls[index - 1]
         return s
+
+    def actuators(self, plan: Trajectory, index: int) -> np.ndarray:
+        """Rudder (rad), elevator (rad), thrust (N) as they are at sample ``index`` of
+        ``plan``, before its step there (see :meth:`root`)."""
+        return self.root(plan, index)[NX:NX + 3].copy()
 
     def tree(self, plan: Trajectory, ls: int, goal: Goal,
              bounds: tuple[np.ndarray, np.ndarray], static: list[Obstacle],
@@ -138,7 +148,8 @@ class SectionBuilder:
         if len(rest.t) < 2:
             return None
         flown, applied = track_reference(self.problem.vehicle, end, section.controls[-1],
-                                          rest.t, rest.states, rest.controls)
+                                          rest.t, rest.states, rest.controls,
+                                          float(section.t[-1] - section.t[-2]))
         error = join_error(flown, rest.states)
         joined = np.nonzero((error <= 1.0) & (rest.t - rest.t[0] <= JOIN_TIME))[0]
         if not len(joined):
@@ -152,6 +163,22 @@ class SectionBuilder:
         head = Trajectory(rest.t[:k + 1], flown[:k + 1], np.vstack([applied[:k], applied[k - 1:k]]))
         tail = Trajectory(rest.t[k:], rest.states[k:], rest.controls[k:])
         return self.splice(base, ls, [section, head, tail]), ls + len(section.t) - 1 + k
+
+    def unflyable(self, plan: Trajectory, t0: float, duration: float, static: list[Obstacle],
+                  moving: Sequence[MovingObstacle]) -> Rejection | None:
+        """Why the part of a spliced ``plan`` that is new is not flyable (None when it is):
+        the flyability check from the sample before the section (starting at ``t0`` s and
+        lasting ``duration`` s) to ``JOIN_TIME`` + ``JOIN_MARGIN`` s past its end, which
+        covers the way back onto the old plan; after that the plan is the old one, to
+        about a micrometre."""
+        first = max(int(np.searchsorted(plan.t, t0)) - 1, 0)
+        last = int(np.searchsorted(plan.t, t0 + duration + JOIN_TIME + JOIN_MARGIN))
+        window = Trajectory(plan.t[first:last + 1], plan.states[first:last + 1],
+                            plan.controls[first:last + 1])
+        before = plan.controls[first - 1] if first > 0 else None
+        report = check_flyable(window, self.problem, static=static, moving=moving,
+                               initial_control=before)
+        return None if report.passed else Rejection(f"not flyable: {report.reason}")
 
     def _in_goal(self, state: np.ndarray) -> bool:
         return self.problem.goal.contains(state)

@@ -11,7 +11,7 @@
                 n_ks . p_k - d_ks T >= b_ks                   (clearance: the half-spaces of
                                                               rksp.planner.npo.corridor;
                                                               d_ks != 0: a moving obstacle's)
-                |p_N - goal|^2 <= (goal_radius - m)^2         (goal)
+                |p_N - goal|^2 <= (goal_radius - m)^2         (goal; m = min(1 m, r/2))
     and bounds  |rudder|, |elevator| <= fin_max,  thrust_min <= thrust <= thrust_max
                 |theta_k| <= pitch_cmd_max - 0.5 deg
                 bounds_min + m <= p_k <= bounds_max - m, |p_k - warm start| <= trust (per axis)
@@ -170,6 +170,8 @@ def _constraints(shape: OCPShape, X: Expr, U: Expr, T: Expr, dfins: Expr,
                          - drifts[s, :] * T for s in range(slots)])
     end_gap = X[POSITION, -1] - par["goal"]
     pitch_rate, yaw_rate = RATE_MARGIN * p.pitch_rate_max, RATE_MARGIN * p.yaw_rate_max
+    # at most half the radius: (r - GOAL_MARGIN)^2 would grow again for r < GOAL_MARGIN
+    goal_margin = ca.fmin(GOAL_MARGIN, par["goal_r"] / 2)
     return (
         Constraint("initial_state", X[:, 0] - par["x_start"], 0.0, 0.0),
         Constraint("dynamics_gaps", ca.vec(gaps), 0.0, 0.0),
@@ -178,7 +180,7 @@ def _constraints(shape: OCPShape, X: Expr, U: Expr, T: Expr, dfins: Expr,
         Constraint("pitch_rate", ca.vec(theta_rate), -pitch_rate, pitch_rate),
         Constraint("yaw_rate", ca.vec(psi_rate), -yaw_rate, yaw_rate),
         Constraint("clearance", ca.vec(clear), 0.0, np.inf),
-        Constraint("goal", ca.dot(end_gap, end_gap) - (par["goal_r"] - GOAL_MARGIN) ** 2,
+        Constraint("goal", ca.dot(end_gap, end_gap) - (par["goal_r"] - goal_margin) ** 2,
                    -np.inf, 0.0),
     )
 
@@ -261,7 +263,7 @@ class MultipleShootingOCP:
         Parameters
         ----------
         x_start : start state (12); u_start : the actuators there (3: rad, rad, N).
-        goal : the ball (m) the last node must end in, ``GOAL_MARGIN`` m inside.
+        goal : the ball (m) the last node must end in, ``min(GOAL_MARGIN, r / 2)`` m inside.
         bounds : (bounds_min, bounds_max) of the positions (m), ``BOUND_MARGIN`` m inside.
         half_spaces : per node (N+1, slots); half-space ``s`` of node ``k`` is
             ``normals[k, s] . p_k - drifts[k, s] T >= offsets[k, s]``.

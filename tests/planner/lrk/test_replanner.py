@@ -278,7 +278,9 @@ def test_tracking_back_joins_the_old_plan_within_tolerance(setting: tuple) -> No
     # the compiled tracker is the documented law: an independent step-by-step replay
     stepper, gain = FineStepper(problem.vehicle), lqr_gain(problem.vehicle, 0.1)
     x, previous = start.copy(), reference.controls[0].copy()
-    slew = np.array([problem.vehicle.fin_rate_max * 0.1] * 2 + [np.inf])
+    vehicle = problem.vehicle
+    thrust_slew = (vehicle.thrust_max - vehicle.thrust_min) / vehicle.thrust_tau   # N/s
+    slew = np.array([vehicle.fin_rate_max * 0.1] * 2 + [thrust_slew * 0.1])
     low = np.array([-problem.vehicle.fin_max, -problem.vehicle.fin_max,
                     problem.vehicle.thrust_min])
     high = np.array([problem.vehicle.fin_max, problem.vehicle.fin_max,
