@@ -11,7 +11,8 @@ refinement, which runs while budget is left), p50 / p95 / max; the
 refinement's outcome and the refined/unrefined section duration; and the
 missions that reached the goal with the executed path clear of every
 obstacle (hidden and moving ones included, at the sample's time), checked
-with the FCL checker and the space-time distance.  Goals (issue 5): p95
+with the FCL checker and the space-time distance; and the share of re-planned
+plans and of executed flights that pass the flyability check.  Goals (issue 5): p95
 time to a repaired plan by method 1 < 100 ms; 100 % collision-free missions.
 """
 
@@ -90,6 +91,8 @@ def main() -> None:
     by_trigger: dict[str, list[float]] = defaultdict(list)
     outcomes: dict[str, int] = defaultdict(int)
     refinements: list[SectionRefinement] = []
+    executed_flyable: list[bool] = []
+    plans_flyable: list[bool] = []
     per_run: list[float] = []
     for run in range(args.repeat):
         first = len(plan_ms["local_kinodynamic_planning"])
@@ -100,6 +103,10 @@ def main() -> None:
                 planner = InProcessPlanner(problem, replan_budget=args.budget, refine=refine)
                 mission = fly_mission(problem, planner, seed)
                 ok = mission.status is MissionStatus.REACHED
+                report = mission.stats.flyability
+                executed_flyable.append(report is not None and report.passed)
+                plans_flyable.extend(r.flyable for r in mission.replans
+                                     if r.flyable is not None)
                 clear = ok and collision_free(problem, mission)
                 reached += ok
                 safe += clear
@@ -130,6 +137,9 @@ def main() -> None:
     _refinements(refinements)
     for key, count in sorted(outcomes.items()):
         print(f"{key}: {count}")
+    print(f"\nre-planned plans passing the flyability check: {sum(plans_flyable)}"
+          f"/{len(plans_flyable)}; executed flights passing it (against the true world):"
+          f" {sum(executed_flyable)}/{len(executed_flyable)}")
 
 
 if __name__ == "__main__":

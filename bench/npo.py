@@ -62,13 +62,20 @@ def main() -> None:
     ratios: dict[str, list[float]] = {}
     solves: list[float] = []
     accepted, total = 0, 0
+    flyable: list[bool] = []
+    overruns: list[float] = []
     for name in args.scenarios.split(","):
         problem = _load(name)
         sim = ClosedLoopSimulator(problem.vehicle)
         for seed in range(args.seeds):
-            result = plan(problem, RKPSettings(seed=seed), Deadline.after(args.time_budget),
-                          True, sim)
+            deadline = Deadline.after(args.time_budget)
+            result = plan(problem, RKPSettings(seed=seed), deadline, True, sim)
+            overruns.append(deadline.elapsed() - args.time_budget)
             st = result.stats
+            if st.flyability is not None:
+                flyable.append(st.flyability.passed)
+                if not st.flyability.passed:
+                    print(f"{name:15} {seed:>4}  NOT FLYABLE: {st.flyability.reason}")
             if result.refinement is RefineStatus.NO_PATH:
                 print(f"{name:15} {seed:>4}  RKP {result.status.value}: {result.message}")
                 continue
@@ -88,6 +95,13 @@ def main() -> None:
               f" over {len(solves)} solves")
     if total:
         print(f"accepted {accepted}/{total} = {100 * accepted / total:.0f} %")
+    if flyable:
+        print(f"returned plans passing the flyability check: {sum(flyable)}/{len(flyable)}")
+    if overruns:
+        over = np.asarray(overruns)
+        print(f"time past the budget ({args.time_budget:g} s): p50 {np.median(over):+.2f} s,"
+              f" p95 {np.percentile(over, 95):+.2f} s, max {over.max():+.2f} s"
+              " (negative: done within it)")
 
 
 if __name__ == "__main__":

@@ -10,6 +10,7 @@ unrefined plan is the pruned path, and its :class:`PlanResult` says why
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -112,10 +113,8 @@ def _result(problem: PlanningProblem, rkp: RKPResult, started: float, refinement
     pruning = None
     if pruned is not None:
         trajectory, waypoints, pruning = pruned
-    if refinement.trajectory is not None and waypoints is not None:
-        trajectory = refinement.trajectory
-        waypoints = _waypoints_on(trajectory, waypoints)
-    report = None if trajectory is None else check_flyable(trajectory, problem)
+    trajectory, waypoints, refinement, report = _flyable_choice(problem, trajectory, waypoints,
+                                                                refinement)
     stats = PlanStats(
         rkp=rkp.stats, pruning=pruning, refinement=refinement.stats,
         rkp_path=_figures(rkp.trajectory, rkp.waypoints),
@@ -131,6 +130,29 @@ def _result(problem: PlanningProblem, rkp: RKPResult, started: float, refinement
         flyability=report)
     return PlanResult(rkp.status, refinement.status, rkp.message, trajectory, waypoints,
                       stats, rkp.tree_edges)
+
+
+def _flyable_choice(problem: PlanningProblem, trajectory: Trajectory | None,
+                    waypoints: Waypoints | None, refinement: Refinement
+                    ) -> tuple[Trajectory | None, Waypoints | None, Refinement,
+                               FlyabilityReport | None]:
+    """The refined plan (its waypoints carried onto it) unless it breaks a limit that
+    the unrefined ``trajectory`` keeps, in which case that one, with the refinement's
+    outcome saying why (``CERTIFICATE_FAILED``); and the flyability of the choice."""
+    if refinement.trajectory is None or waypoints is None:
+        return (trajectory, waypoints, refinement,
+                None if trajectory is None else check_flyable(trajectory, problem))
+    report = check_flyable(refinement.trajectory, problem)
+    if not report.passed and trajectory is not None:
+        unrefined = check_flyable(trajectory, problem)
+        if unrefined.passed:
+            reason = f"the refined plan is not flyable: {report.reason}"
+            stats = dataclasses.replace(refinement.stats, status=RefineStatus.CERTIFICATE_FAILED,
+                                        reason=reason)
+            return trajectory, waypoints, Refinement(RefineStatus.CERTIFICATE_FAILED, None,
+                                                     stats), unrefined
+    return (refinement.trajectory, _waypoints_on(refinement.trajectory, waypoints),
+            refinement, report)
 
 
 def _waypoints_on(trajectory: Trajectory, waypoints: Waypoints) -> Waypoints:

@@ -13,7 +13,9 @@ from rksp.planner.core.deadline import Deadline, clock
 from rksp.planner.core.outcome import PlanStatus, RefineStatus
 from rksp.planner.core.problem import PlanningProblem, build_problem
 from rksp.planner.core.scenario import builtin_scenario
-from rksp.planner.pipeline import PlanResult, plan
+from rksp.planner.core.trajectory import Trajectory
+from rksp.planner.npo.refine import Refinement, RefineStats
+from rksp.planner.pipeline import PlanResult, _flyable_choice, plan
 from rksp.planner.rkp.planner import RKPSettings
 
 SETTINGS = RKPSettings(seed=1)
@@ -122,3 +124,23 @@ def test_refined_waypoints_are_where_and_when_the_refined_plan_passes(
         k = int(np.searchsorted(traj.t, t))
         assert traj.t[k] == t
         assert np.array_equal(traj.states[k, :3], position) and traj.states[k, 5] == yaw
+
+
+def test_a_refined_plan_that_breaks_a_limit_the_unrefined_keeps_is_not_flown(
+        problem: PlanningProblem, sim: ClosedLoopSimulator) -> None:
+    unrefined = plan(problem, SETTINGS, Deadline.after(30.0), refine=False, sim=sim)
+    path, waypoints = unrefined.trajectory, unrefined.waypoints
+    assert path is not None and waypoints is not None
+    broken = path.controls.copy()
+    broken[50:, 2] = np.minimum(broken[50:, 2] + 8.0, 20.0)     # an 8 N thrust step
+    bad = Trajectory(path.t, path.states, broken)
+    offered = Refinement(RefineStatus.REFINED, bad, RefineStats(RefineStatus.REFINED))
+    chosen, _, refinement, report = _flyable_choice(problem, path, waypoints, offered)
+    assert chosen is path and report is not None and report.passed
+    assert refinement.status is RefineStatus.CERTIFICATE_FAILED
+    assert refinement.stats.reason.startswith("the refined plan is not flyable: thrust slew")
+    # when neither is flyable the refined one stays, and its report says why
+    both_bad = Trajectory(path.t, path.states, broken.copy())
+    chosen, _, refinement, report = _flyable_choice(problem, both_bad, waypoints, offered)
+    assert chosen is bad and refinement is offered
+    assert report is not None and not report.passed
