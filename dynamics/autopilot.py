@@ -126,3 +126,19 @@ def autopilot(x: Expr, integrators: Expr, reference: Expr, dt: float, p: Vehicle
     elevator = _sat(-elevator_neg + g.k_w * w, p.fin_max)
     command = ca.vertcat(rudder, elevator, thrust)
     return command, ca.vertcat(i_r, i_q, i_z, i_u)
+
+
+def bumpless_integrators(x: np.ndarray, actuators: np.ndarray, u_cmd: float,
+                         p: VehicleParameters, gains: AutopilotGains) -> np.ndarray:
+    """Integrator states (4) under which the autopilot, in steady tracking (zero rate
+    errors) at vehicle state ``x`` and speed command ``u_cmd`` (m/s), commands the
+    ``actuators`` it holds (rudder rad, elevator rad, thrust N): the bumpless start of a
+    flight taken over mid-way, where empty integrators would step the fins.  The depth
+    integrator, a slow trim of the pitch reference, starts empty."""
+    g = gains
+    rudder, elevator, thrust = (float(a) for a in actuators)
+    i_r = (g.k_v * float(x[V]) - rudder) / g.k_ri
+    i_q = (g.k_w * float(x[W]) - elevator) / g.k_qi
+    feed_forward = -p.Xuu * u_cmd * abs(u_cmd)
+    i_u = (thrust - feed_forward - g.k_u * (u_cmd - float(x[U]))) / g.k_ui
+    return np.array([i_r, i_q, 0.0, i_u])

@@ -16,6 +16,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from rksp.dynamics.autopilot import bumpless_integrators
 from rksp.dynamics.simulator import NX, ClosedLoopSimulator
 from rksp.dynamics.state import PSI
 from rksp.dynamics.tracking import track_reference, warm_up_tracker
@@ -66,10 +67,15 @@ class SectionBuilder:
     def root(self, plan: Trajectory, index: int) -> np.ndarray:
         """The closed-loop state (19) of ``plan`` at sample ``index``: its vehicle state,
         and the actuators where the control held over the step before left them (trimmed
-        at the first sample), so a piece flown from here slews from them."""
+        at the first sample), so a piece flown from here slews from them; the autopilot's
+        integrators set so that it holds them (bumpless, see
+        :func:`rksp.dynamics.autopilot.bumpless_integrators`)."""
         s = self.sim.initial_state(plan.states[index])
         if index > 0:
             s[NX:NX + 3] = plan.controls[index - 1]
+            s[NX + 3:] = bumpless_integrators(plan.states[index], s[NX:NX + 3],
+                                              self.problem.vehicle.cruise_speed,
+                                              self.problem.vehicle, self.sim.gains)
         return s
 
     def actuators(self, plan: Trajectory, index: int) -> np.ndarray:
@@ -114,19 +120,27 @@ class SectionBuilder:
         """``base`` up to LS, the local ``section``, then back onto ``plan`` at or after
         sample ``resume``: tracked back onto it (:meth:`track_back`; what is new is checked
         in space-time, the rest of ``plan`` is left to the caller's next conflict check),
-        or else ``plan`` re-flown through its points (all checked).  A plan, or why not."""
+        or else ``plan`` re-flown through its points (all checked).  A tracked join that
+        breaks a flight limit (the tracker keeps none but the actuators') gives way to the
+        re-flown one when that one keeps them.  A plan, or why not."""
         clearance = self.problem.scenario.clearance
         tracked = self.track_back(base, ls, section, plan, resume, static)
+        new: Trajectory | None = None
         if tracked is not None:
             new, joined = tracked
-            if not first_conflict(new.t[ls:joined + 1], new.states[ls:joined + 1, :3], moving,
-                                  clearance):
+            if first_conflict(new.t[ls:joined + 1], new.states[ls:joined + 1, :3], moving,
+                              clearance):
+                new = None
+            elif self.unflyable(new, float(base.t[ls]), section.duration, static,
+                                moving) is None:
                 return new
         flown = self.refly(base, ls, section, plan, resume, static)
-        if isinstance(flown, Rejection):
-            return flown
-        if first_conflict(flown.t[ls:], flown.states[ls:, :3], moving, clearance):
-            return Rejection("the spliced plan still meets a moving obstacle")
+        if not isinstance(flown, Rejection) and first_conflict(
+                flown.t[ls:], flown.states[ls:, :3], moving, clearance):
+            flown = Rejection("the spliced plan still meets a moving obstacle")
+        if new is not None and (isinstance(flown, Rejection) or self.unflyable(
+                flown, float(base.t[ls]), flown.duration, static, moving) is not None):
+            return new          # the tracked join, not flyable either way: reported
         return flown
 
     def track_back(self, base: Trajectory, ls: int, section: Trajectory, plan: Trajectory,
