@@ -43,6 +43,9 @@ def test_unknown_static_missions_avoid_the_hidden_obstacles(seed: int) -> None:
     assert any("unknown obstacle" in trigger for trigger in detected)
     assert mission.stats.replanned_local_paths >= 1
     assert mission.stats.reason is None
+    # the executed flight keeps every flight limit (checked against the true world)
+    assert mission.stats.flyability is not None and mission.stats.flyability.passed, (
+        mission.stats.flyability.reason if mission.stats.flyability else None)
     assert mission.stats.duration_s == pytest.approx(mission.t[-1], abs=1e-3)
 
 
@@ -54,6 +57,8 @@ def test_dynamic_missions_avoid_the_moving_obstacles(seed: int) -> None:
     assert mission.status is MissionStatus.REACHED, mission.stats
     _assert_safe_and_arrived(raw, mission.t, mission.states)
     assert any("moving obstacle" in r.trigger for r in mission.replans)
+    assert mission.stats.flyability is not None and mission.stats.flyability.passed, (
+        mission.stats.flyability.reason if mission.stats.flyability else None)
 
 
 def test_a_mission_without_an_initial_plan_says_why() -> None:
