@@ -24,7 +24,6 @@ CP1; otherwise methods 1 and 2 do not apply.
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -32,13 +31,13 @@ import numpy as np
 
 from rksp.planner.core.deadline import Deadline
 from rksp.planner.core.flyability import check_flyable
-from rksp.planner.core.outcome import RefineStatus, Rejection, ReplanStatus
+from rksp.planner.core.outcome import Rejection, ReplanStatus
 from rksp.planner.core.problem import Goal, PlanningProblem
 from rksp.planner.core.scenario import Obstacle
 from rksp.planner.core.trajectory import Trajectory
 from rksp.planner.core.validity import MovingObstacle, first_conflict, swept_obstacles
 from rksp.planner.lrk.conflict import LG_OFFSET, detour_points, find_conflict, local_goal
-from rksp.planner.lrk.section_refine import prepare, refine_section
+from rksp.planner.lrk.section_refine import SplicedSection, prepare, refine_spliced
 from rksp.planner.lrk.sections import SectionBuilder
 from rksp.planner.lrk.update import (
     CallRecord,
@@ -130,6 +129,9 @@ class Replanner:
                 break
             method = method or repaired[0]
             current = repaired[1]
+            remaining = find_conflict(current, t_now, checker, update.moving)
+        if method is not None:
+            current = self._refined(call, current, t_now, update.moving)
             remaining = find_conflict(current, t_now, checker, update.moving)
         if method is None:
             fallback, manoeuvre = self.sections.fallback(plan, t_now, found[0], static,
@@ -244,38 +246,27 @@ class Replanner:
                 join: Callable[[Trajectory], Outcome], static: list[Obstacle],
                 moving: Sequence[MovingObstacle], goal: Goal | None = None) -> Outcome:
         """The plan ``join`` makes with ``section`` (starting at ``t0`` s, the actuators at
-        ``actuators`` before it); when it is one
-        and the deadline allows, the plan with the section refined by NPO instead, if
-        that one also joins (checked in space-time: the OCP keeps clear of the moving
-        obstacles at its nodes only) and its splice is flyable, or the plain one is not
-        either (the flyability check over the section and the way back onto the old
-        plan; the returned plan's own check, in the call's stats, says what is left).
-        Records the time to the plan and the new section's time span."""
+        ``actuators`` before it), or why there is none.  Records the time to the plan,
+        the new section's time span, and the section as the one to refine once every
+        conflict of the call is repaired (:meth:`_refined`)."""
         plain = join(section)
         if isinstance(plain, Rejection):
             return plain
         call.plan_ms = call.ms()
         call.section_t = (round(t0, 3), round(t0 + section.duration, 3))
-        if not self.refine:
-            return plain
-        refined, figures = refine_section(self.problem, section, static, goal, call.deadline,
-                                          moving, t0, actuators)
-        call.refinement = figures
-        if refined is None:
-            return plain
-        better = join(refined)
-        if not isinstance(better, Rejection):
-            # the refined splice only when it is flyable, or no worse off than the plain one
-            flaw = self.sections.unflyable(better, t0, refined.duration, static, moving)
-            if flaw is not None and self.sections.unflyable(plain, t0, section.duration,
-                                                            static, moving) is None:
-                better = flaw
-        if isinstance(better, Rejection):
-            call.refinement = dataclasses.replace(
-                figures, status=RefineStatus.JOIN_FAILED,
-                reason=f"refined section: {better.reason}")
-            return plain
-        call.section_t = (round(t0, 3), round(t0 + refined.duration, 3))
+        call.pending = SplicedSection(section, t0, actuators, join, static, moving, goal)
+        return plain
+
+    def _refined(self, call: CallRecord, plan: Trajectory, t_now: float,
+                 moving: Sequence[MovingObstacle]) -> Trajectory:
+        """``plan`` with its last re-planned section refined in what is left of the
+        deadline (:func:`rksp.planner.lrk.section_refine.refine_spliced`), or ``plan``."""
+        if not self.refine or not isinstance(call.pending, SplicedSection):
+            return plan
+        better, call.refinement, span = refine_spliced(self.problem, self.sections,
+                                                       call.pending, plan, t_now, moving,
+                                                       call.deadline)
+        call.section_t = span or call.section_t
         return better
 
     def _to_goal(self, plan: Trajectory, ls: int, static: list[Obstacle],
@@ -309,6 +300,7 @@ class Replanner:
         outcome = self._to_goal(plan, ls, static, moving, call.deadline, call)
         method = ReplanMethod.LOCAL_KINODYNAMIC_PLANNING
         if isinstance(outcome, Trajectory):
+            outcome = self._refined(call, outcome, t_now, moving)
             self._check(call, outcome, static, moving)
             return ReplanResult(ReplanStatus.REPLANNED, outcome, version + 1, method,
                                 (MethodAttempt(method, True, "LS to the goal"),),

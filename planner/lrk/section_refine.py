@@ -16,17 +16,20 @@ checked afterwards, in space-time, against the moving ones.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
 from rksp.dynamics.parameters import VehicleParameters
 from rksp.planner.core.deadline import Deadline
-from rksp.planner.core.outcome import RefineStatus
+from rksp.planner.core.outcome import RefineStatus, Rejection
 from rksp.planner.core.problem import Goal, PlanningProblem
 from rksp.planner.core.scenario import Obstacle
 from rksp.planner.core.trajectory import Trajectory
 from rksp.planner.core.validity import MovingObstacle, ValidityChecker
+from rksp.planner.lrk.conflict import find_conflict
+from rksp.planner.lrk.sections import SectionBuilder
 from rksp.planner.lrk.update import SectionRefinement
 from rksp.planner.npo.ocp import OCPShape, ocp_for
 from rksp.planner.npo.refine import NODE_SPACING, SLOTS, SUBSTEPS, refine
@@ -88,3 +91,49 @@ def refine_section(problem: PlanningProblem, section: Trajectory, static: list[O
         nodes, stats.ipopt_return,
         None if stats.solve_s is None else round(1e3 * stats.solve_s, 1))
     return result.trajectory, figures
+
+
+@dataclass(frozen=True)
+class SplicedSection:
+    """A re-planned section as it was spliced (its start time ``t0`` s, the actuators
+    before it, how it was joined to the plan), kept to refine it once every conflict of
+    a call is repaired and to join the refined one the same way."""
+
+    section: Trajectory
+    t0: float
+    actuators: np.ndarray
+    join: Callable[[Trajectory], Trajectory | Rejection]
+    static: list[Obstacle]
+    moving: Sequence[MovingObstacle]
+    goal: Goal | None
+
+
+def refine_spliced(problem: PlanningProblem, sections: SectionBuilder, spliced: SplicedSection,
+                   plan: Trajectory, t_now: float, moving: Sequence[MovingObstacle],
+                   deadline: Deadline
+                   ) -> tuple[Trajectory, SectionRefinement, tuple[float, float] | None]:
+    """``plan`` with ``spliced``'s section refined by ``deadline`` (:func:`refine_section`),
+    if the refined one joins (checked in space-time: the OCP keeps clear of the moving
+    obstacles at its nodes only), brings no conflict the plain one avoids, and its splice
+    is flyable, or the plain one's is not either (the flyability check over the section
+    and the way back onto the old plan).  Returns the plan to fly, the refinement's
+    figures and, when the refined section is used, its time span (s)."""
+    refined, figures = refine_section(problem, spliced.section, spliced.static, spliced.goal,
+                                      deadline, spliced.moving, spliced.t0, spliced.actuators)
+    if refined is None:
+        return plan, figures, None
+    better = spliced.join(refined)
+    checker = sections.checker(spliced.static)
+    if not isinstance(better, Rejection) and find_conflict(better, t_now, checker, moving) \
+            and not find_conflict(plan, t_now, checker, moving):
+        better = Rejection("it meets a conflict the plain section avoids")
+    if not isinstance(better, Rejection):
+        flaw = sections.unflyable(better, spliced.t0, refined.duration, spliced.static,
+                                  spliced.moving)
+        if flaw is not None and sections.unflyable(plan, spliced.t0, spliced.section.duration,
+                                                   spliced.static, spliced.moving) is None:
+            better = flaw
+    if isinstance(better, Rejection):
+        return plan, dataclasses.replace(figures, status=RefineStatus.JOIN_FAILED,
+                                         reason=f"refined section: {better.reason}"), None
+    return better, figures, (round(spliced.t0, 3), round(spliced.t0 + refined.duration, 3))

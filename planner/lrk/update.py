@@ -156,6 +156,7 @@ class CallRecord:
     section_t: tuple[float, float] | None = None
     refinement: SectionRefinement | None = None
     flyability: FlyabilityReport | None = None
+    pending: object = None     # the re-planner's last section, refined after the repairs
 
     def ms(self) -> float:
         """Milliseconds since the call's deadline was created."""

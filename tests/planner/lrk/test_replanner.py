@@ -354,3 +354,20 @@ def test_a_conflict_beyond_the_repairs_of_one_call_is_reported(setting: tuple) -
     for ob in [*raw["obstacles"], *blockers[:3]]:
         assert signed_distance(result.trajectory.states[:, :3], ob).min() >= (
             raw["clearance"] - 1e-6)
+
+
+def test_every_conflict_is_repaired_before_the_section_is_refined(setting: tuple) -> None:
+    raw, problem, traj = setting
+    blockers = [_sphere_on_path(traj, t, 8.0, f"b{i}") for i, t in enumerate((220.0, 340.0,
+                                                                             460.0))]
+    update = ObstacleUpdate(static=tuple(parse_obstacle(b, b["id"]) for b in blockers))
+    # 0.8 s: refining after each repair would leave the later conflicts no time
+    result = Replanner(problem, budget=0.8).replan(traj, 1, 100.0, update)
+    assert result.status is ReplanStatus.REPLANNED, result.tried
+    assert [entry.succeeded for entry in result.tried].count(True) == 3
+    assert result.stats.remaining_conflict is None
+    figures = result.stats.refinement
+    assert figures is not None          # refined once, after the repairs, in what was left
+    for ob in [*raw["obstacles"], *blockers]:
+        assert signed_distance(result.trajectory.states[:, :3], ob).min() >= (
+            raw["clearance"] - 1e-6)
