@@ -99,6 +99,19 @@ class TrackedFlight:
     max_defect: float         # m-scale state mismatch at the shooting nodes (inf-norm)
 
 
+def tracked_control(p: VehicleParameters, gain: np.ndarray, x: np.ndarray,
+                    reference: np.ndarray, feed_forward: np.ndarray, previous: np.ndarray,
+                    slew_step: float) -> np.ndarray:
+    """The tracker's control at state ``x``: ``feed_forward`` minus the LQR ``gain`` on the
+    path-frame deviation from ``reference``, held to the slew limits over ``slew_step``
+    (s) from ``previous`` and to the fin and thrust bounds."""
+    u = feed_forward - gain @ path_frame_error(x, reference)
+    slew = np.array(slew_limits(p, slew_step))
+    u = np.clip(u, previous - slew, previous + slew)
+    return np.clip(u, [-p.fin_max, -p.fin_max, p.thrust_min], [p.fin_max, p.fin_max,
+                                                                p.thrust_max])
+
+
 def track(p: VehicleParameters, nodes: np.ndarray, controls: np.ndarray, T: float,
           u_start: np.ndarray, max_fine_step: float = 0.1) -> TrackedFlight:
     """Fly the OCP solution (nodes (N+1, 12), controls (N, 3), final time T) with
@@ -117,15 +130,10 @@ def track(p: VehicleParameters, nodes: np.ndarray, controls: np.ndarray, T: floa
             reference.append(x)
         defect = max(defect, float(np.max(np.abs(x - nodes[k + 1]))))
     ref = np.asarray(reference)
-    lo = np.array([-p.fin_max, -p.fin_max, p.thrust_min])
-    hi = np.array([p.fin_max, p.fin_max, p.thrust_max])
-    slew = np.array(slew_limits(p, step))
     x, previous = nodes[0].copy(), np.asarray(u_start, dtype=float)
     flown, applied = [x.copy()], []
     for j in range(n * m):
-        feed_forward = controls[j // m]
-        u = feed_forward - gain @ path_frame_error(x, ref[j])
-        u = np.clip(np.clip(u, previous - slew, previous + slew), lo, hi)
+        u = tracked_control(p, gain, x, ref[j], controls[j // m], previous, step)
         x = stepper(x, u, step)
         flown.append(x.copy())
         applied.append(u)

@@ -21,9 +21,9 @@ from typing import Any
 
 import numpy as np
 
-from rksp.dynamics.actuators import slew_limits, trimmed
+from rksp.dynamics.actuators import trimmed
 from rksp.dynamics.parameters import VehicleParameters
-from rksp.dynamics.tracking import FineStepper, lqr_gain, path_frame_error
+from rksp.dynamics.tracking import FineStepper, lqr_gain, tracked_control
 from rksp.mission.interface import PlannerInterface
 from rksp.mission.sonar import sensed
 from rksp.planner.core.flyability import FlyabilityReport, check_flyable
@@ -153,8 +153,6 @@ class _Plant:
     def __init__(self, vehicle: VehicleParameters, x0: np.ndarray) -> None:
         self.vehicle = vehicle
         self.stepper = FineStepper(vehicle)
-        self.low = np.array([-vehicle.fin_max, -vehicle.fin_max, vehicle.thrust_min])
-        self.high = np.array([vehicle.fin_max, vehicle.fin_max, vehicle.thrust_max])
         self.previous = trimmed(vehicle, x0)
         self.last_step = np.inf
 
@@ -162,11 +160,9 @@ class _Plant:
             step: float) -> tuple[np.ndarray, np.ndarray]:
         """One step of ``step`` s from ``x``: the next state and the control applied."""
         gain = lqr_gain(self.vehicle, round(step, 6))
-        u = feed_forward - gain @ path_frame_error(x, reference)
         # a change between two held controls, over the shorter of the steps either side
-        slew = np.array(slew_limits(self.vehicle, min(step, self.last_step)))
-        u = np.clip(np.clip(u, self.previous - slew, self.previous + slew), self.low,
-                    self.high)
+        u = tracked_control(self.vehicle, gain, x, reference, feed_forward, self.previous,
+                            min(step, self.last_step))
         self.previous, self.last_step = u, step
         return self.stepper(x, u, step), u
 
