@@ -12,7 +12,8 @@ thrust limits and to the fin and thrust slew limits of
 :mod:`rksp.dynamics.actuators`) are the refined trajectory.
 
 The reference between shooting nodes is the model integrated from each node
-under that interval's control, at the same fine step.
+under that interval's actuator ramp (the OCP's actuators are linear in time
+between nodes), at the same fine step.
 """
 
 from __future__ import annotations
@@ -112,28 +113,32 @@ def tracked_control(p: VehicleParameters, gain: np.ndarray, x: np.ndarray,
                                                                 p.thrust_max])
 
 
-def track(p: VehicleParameters, nodes: np.ndarray, controls: np.ndarray, T: float,
+def track(p: VehicleParameters, nodes: np.ndarray, actuators: np.ndarray, T: float,
           u_start: np.ndarray, max_fine_step: float = 0.1) -> TrackedFlight:
-    """Fly the OCP solution (nodes (N+1, 12), controls (N, 3), final time T) with
-    feed-forward plus LQR feedback; see the module docstring."""
-    n = len(controls)
+    """Fly the OCP solution (nodes (N+1, 12), actuators at the nodes (N+1, 3), ramped
+    linearly between them, final time T) with feed-forward plus LQR feedback; see the
+    module docstring.  A fine step's feed-forward is the ramp at its middle."""
+    n = len(nodes) - 1
     h = T / n
     m = max(1, math.ceil(h / max_fine_step - 1e-9))
     step = h / m
     stepper = FineStepper(p)
     gain = lqr_gain(p, round(step, 6))
+    fraction = (np.arange(m) + 0.5) / m
+    ramp = (actuators[:-1, None, :] + fraction[None, :, None]
+            * np.diff(actuators, axis=0)[:, None, :]).reshape(n * m, -1)
     reference, defect = [nodes[0]], 0.0
     for k in range(n):
         x = nodes[k]
-        for _ in range(m):
-            x = stepper(x, controls[k], step)
+        for j in range(m):
+            x = stepper(x, ramp[k * m + j], step)
             reference.append(x)
         defect = max(defect, float(np.max(np.abs(x - nodes[k + 1]))))
     ref = np.asarray(reference)
     x, previous = nodes[0].copy(), np.asarray(u_start, dtype=float)
     flown, applied = [x.copy()], []
     for j in range(n * m):
-        u = tracked_control(p, gain, x, ref[j], controls[j // m], previous, step)
+        u = tracked_control(p, gain, x, ref[j], ramp[j], previous, step)
         x = stepper(x, u, step)
         flown.append(x.copy())
         applied.append(u)

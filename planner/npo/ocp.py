@@ -1,22 +1,35 @@
 """The NPO refinement: a direct-multiple-shooting OCP solved by IPOPT.
 
-    minimise    T + w_rate * sum |du_fins|^2 / fin_max^2 + w_fin * sum |u_fins|^2 / fin_max^2
-    over        X = [x_0 .. x_N] (12 x (N+1)), U = [u_0 .. u_{N-1}] (3 x N), T
-    subject to  x_0 = x_start                                 (initial_state)
-                x_{k+1} = RK4(f, x_k, u_k, T/N)               (dynamics_gaps; f = dynamics.model)
-                |u_fin,k+1 - u_fin,k| <= fin_rate_max * T/N   (fin_rate; and from the start's
-                                                              actuators)
-                |theta_dot_k| <= 0.95 * 3 deg/s               (pitch_rate; eq. 5)
-                |psi_dot_k| <= 0.95 * 3 deg/s                 (yaw_rate; eq. 5)
-                n_ks . p_k - d_ks T >= b_ks                   (clearance: the half-spaces of
-                                                              rksp.planner.npo.corridor;
-                                                              d_ks != 0: a moving obstacle's)
-                |p_N - goal|^2 <= (goal_radius - m)^2         (goal; m = min(1 m, r/2))
-    and bounds  |rudder|, |elevator| <= fin_max,  thrust_min <= thrust <= thrust_max
-                |theta_k| <= pitch_cmd_max - 0.5 deg
+    minimise    T + w_rate * sum |h r_fins,k|^2 / fin_max^2 + w_fin * sum |a_fins,k|^2 / fin_max^2
+    over        X = [x_0 .. x_N] (12 x (N+1)) vehicle states,
+                A = [a_0 .. a_N] (3 x (N+1)) actuator positions (rudder, elevator rad; thrust N),
+                R = [r_0 .. r_{N-1}] (3 x N) actuator rates (rad/s, rad/s, N/s), T (s)
+    subject to  (x_0, a_0) = (x_start, a_start)                     (initial_state)
+                (x, a)_{k+1} = RK4(f_a, (x, a)_k, r_k, T/N)         (dynamics_gaps; f_a = (f(x, a),
+                                                                    r), f = dynamics.model: the
+                                                                    actuators ramp linearly)
+                |theta_dot_j| <= 0.95 * 3 deg/s                     (pitch_rate; eq. 5, j: the
+                |psi_dot_j| <= 0.95 * 3 deg/s                       (yaw_rate;  nodes, then the
+                |theta_j| <= pitch_cmd_max - 0.5 deg                (pitch_between; RK4 sub-steps
+                                                                    between the nodes)
+                n_ks . p_k - d_ks T >= b_ks                         (clearance: the half-spaces of
+                                                                    rksp.planner.npo.corridor;
+                                                                    d_ks != 0: a moving obstacle's)
+                |p_N - goal|^2 <= (goal_radius - m)^2               (goal; m = min(1 m, r/2))
+    and bounds  |r_fins| <= fin_rate_max, |r_thrust| <= thrust_rate_max     (actuator slew)
+                |a_fins| <= fin_max, thrust_min <= a_thrust <= thrust_max   (actuator range)
+                |theta_k| <= pitch_cmd_max - 0.5 deg  (at the nodes)
                 bounds_min + m <= p_k <= bounds_max - m, |p_k - warm start| <= trust (per axis)
                 0.3 T0 <= T <= 3 T0
     (margins: the rate and pitch limits must also hold between the nodes).
+
+The actuators are states of the NLP and their rates its controls, so the
+optimiser's actuator profile keeps the slew limits of
+:mod:`rksp.dynamics.actuators` at every instant, not only at the nodes (the
+ramp is linear, so the node bounds on range hold in between too).  The
+actuators' first-order lags (0.1 s, 0.5 s) are not resolvable at ~5 s
+intervals; the certificate's tracker flies the profile through the full
+actuator model (:func:`rksp.dynamics.tracking.track`).
 
 The constraints ``g`` are a table of named rows (:class:`Constraint`), in the
 order above; their bounds do not depend on the call and are assembled once
@@ -37,6 +50,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from rksp.dynamics.actuators import thrust_rate_max
 from rksp.dynamics.integrator import rk4
 from rksp.dynamics.model import auv_ode, euler_rates
 from rksp.dynamics.parameters import VehicleParameters
@@ -45,14 +59,15 @@ from rksp.planner.core.deadline import Deadline
 from rksp.planner.core.problem import Goal
 from rksp.planner.npo.corridor import HalfSpaces
 
-W_RATE = 1.0      # s per (fin_max)^2 of fin change per interval
+W_RATE = 1.0      # s per (fin_max)^2 of fin change over an interval
 W_FIN = 0.05      # s per (fin_max)^2 of fin deflection
 GOAL_MARGIN = 1.0  # m inside the goal ball
 BOUND_MARGIN = 0.5  # m inside the bounds
 JIT_OPTIONS: dict[str, Any] = {}
 RATE_MARGIN = 0.95  # node rate constraints at this fraction of the limit (rates peak between nodes)
 PITCH_MARGIN = 0.008726646259971648  # rad (0.5 deg): node pitch bound inside the limit, same reason
-FINS = slice(RUDDER, ELEVATOR + 1)   # the fin controls
+FINS = slice(RUDDER, ELEVATOR + 1)   # the fin actuators (and their rates)
+NZ = NX + NU                         # NLP state: vehicle state and actuator positions
 
 
 @dataclass(frozen=True)
@@ -68,22 +83,30 @@ class OCPShape:
 
 @dataclass(frozen=True)
 class WarmStart:
-    """Initial guess: node states (N+1, 12), controls (N, 3), final time ``T`` (s)."""
+    """Initial guess: node states (N+1, 12), actuators at the nodes (N+1, 3: rad, rad, N),
+    final time ``T`` (s); the rates are the actuators' changes over the intervals."""
 
     states: np.ndarray
-    controls: np.ndarray
+    actuators: np.ndarray
     T: float
+
+    @property
+    def nodes(self) -> int:
+        """Shooting intervals N."""
+        return len(self.states) - 1
 
 
 @dataclass(frozen=True)
 class OCPSolution:
-    """IPOPT's answer: node states (N+1, 12), controls (N, 3), final time ``T`` (s) and the
-    constraint values ``g``; ``converged`` (IPOPT's success), ``interrupted`` (stopped by
+    """IPOPT's answer: node states (N+1, 12), actuators at the nodes (N+1, 3: rad, rad, N),
+    their rates over each interval (N, 3: rad/s, rad/s, N/s), final time ``T`` (s) and
+    the constraint values ``g``; ``converged`` (IPOPT's success), ``interrupted`` (stopped by
     the deadline), ``ipopt_return`` (IPOPT's return status, verbatim), iterations, and
     the solver's build and this solve's wall times (s)."""
 
     states: np.ndarray
-    controls: np.ndarray
+    actuators: np.ndarray
+    rates: np.ndarray
     T: float
     g: np.ndarray
     converged: bool
@@ -147,48 +170,56 @@ class Constraint:
         return int(self.expression.numel())
 
 
-def _fin_changes(U: Expr, u_start: Expr) -> Expr:
-    """Fin changes (2 x N, rad) per interval, the first from the start's actuators."""
-    fins = ca.horzcat(u_start[FINS], U[FINS, :])
-    return fins[:, 1:] - fins[:, :-1]
+def _ramped_ode(p: VehicleParameters) -> ca.Function:
+    """``d(x, a)/dt = (f(x, a), r)``: the model with its actuators ramped at rates ``r``."""
+    z, r = ca.SX.sym("z", NZ), ca.SX.sym("r", NU)
+    return ca.Function("ramped_model", [z, r], [ca.vertcat(auv_ode(p)(z[:NX], z[NX:]), r)])
 
 
-def _constraints(shape: OCPShape, X: Expr, U: Expr, T: Expr, dfins: Expr,
+def _constraints(shape: OCPShape, Z: Expr, rates: Expr, T: Expr,
                  par: dict[str, Expr]) -> tuple[Constraint, ...]:
-    """The constraint table of the module docstring, in its order (``dfins``: the
-    symbolic fin changes, shared with the objective)."""
+    """The constraint table of the module docstring, in its order (``Z``: vehicle states
+    over actuators at the nodes, ``rates``: the actuators' rates)."""
     p, n, slots = shape.vehicle, shape.nodes, shape.slots
     h = T / n
-    xs, us, hs = ca.SX.sym("x", NX), ca.SX.sym("u", NU), ca.SX.sym("h")
-    interval = ca.Function("interval", [xs, us, hs],
-                           [rk4(auv_ode(p), xs, us, hs, shape.substeps)])
-    gaps = X[:, 1:] - interval.map(n, "thread", 2)(X[:, :-1], U, ca.repmat(h, 1, n))
+    zs, rs, hs = ca.SX.sym("z", NZ), ca.SX.sym("r", NU), ca.SX.sym("h")
+    ode, z, steps = _ramped_ode(p), zs, []
+    for _ in range(shape.substeps):
+        z = rk4(ode, z, rs, hs / shape.substeps)
+        steps.append(z)
+    interval = ca.Function("interval", [zs, rs, hs], [steps[-1], ca.horzcat(*steps[:-1])])
+    ends, inner = interval.map(n, "thread", 2)(Z[:, :-1], rates, ca.repmat(h, 1, n))
+    gaps = Z[:, 1:] - ends
+    # the rate limits hold at the nodes and at the RK4 sub-steps between them
+    X = ca.horzcat(Z[:NX, :], inner[:NX, :])
     theta_rate, psi_rate = euler_rates(X[PHI, :], X[THETA, :], X[Q, :], X[R, :])
-    rate_cap = p.fin_rate_max * h
     normals, offsets, drifts = par["normals"], par["offsets"], par["drifts"]
-    clear = ca.vertcat(*[ca.sum1(normals[3 * s:3 * s + 3, :] * X[POSITION, :]) - offsets[s, :]
+    clear = ca.vertcat(*[ca.sum1(normals[3 * s:3 * s + 3, :] * Z[POSITION, :]) - offsets[s, :]
                          - drifts[s, :] * T for s in range(slots)])
-    end_gap = X[POSITION, -1] - par["goal"]
+    end_gap = Z[POSITION, -1] - par["goal"]
     pitch_rate, yaw_rate = RATE_MARGIN * p.pitch_rate_max, RATE_MARGIN * p.yaw_rate_max
+    pitch = p.pitch_cmd_max - PITCH_MARGIN
     # at most half the radius: (r - GOAL_MARGIN)^2 would grow again for r < GOAL_MARGIN
     goal_margin = ca.fmin(GOAL_MARGIN, par["goal_r"] / 2)
     return (
-        Constraint("initial_state", X[:, 0] - par["x_start"], 0.0, 0.0),
+        Constraint("initial_state", Z[:, 0] - ca.vertcat(par["x_start"], par["u_start"]),
+                   0.0, 0.0),
         Constraint("dynamics_gaps", ca.vec(gaps), 0.0, 0.0),
-        Constraint("fin_rate", ca.vertcat(ca.vec(dfins - rate_cap), ca.vec(-dfins - rate_cap)),
-                   -np.inf, 0.0),
         Constraint("pitch_rate", ca.vec(theta_rate), -pitch_rate, pitch_rate),
         Constraint("yaw_rate", ca.vec(psi_rate), -yaw_rate, yaw_rate),
+        Constraint("pitch_between", ca.vec(inner[THETA, :]), -pitch, pitch),
         Constraint("clearance", ca.vec(clear), 0.0, np.inf),
         Constraint("goal", ca.dot(end_gap, end_gap) - (par["goal_r"] - goal_margin) ** 2,
                    -np.inf, 0.0),
     )
 
 
-def _objective(p: VehicleParameters, U: Expr, T: Expr, dfins: Expr) -> Expr:
+def _objective(shape: OCPShape, Z: Expr, rates: Expr, T: Expr) -> Expr:
     """Final time plus the fin-change and fin-deflection penalties (s)."""
-    scale = p.fin_max**2
-    return T + W_RATE * ca.sumsqr(dfins) / scale + W_FIN * ca.sumsqr(U[FINS, :]) / scale
+    scale = shape.vehicle.fin_max**2
+    change = rates[FINS, :] * (T / shape.nodes)
+    return (T + W_RATE * ca.sumsqr(change) / scale
+            + W_FIN * ca.sumsqr(Z[NX + RUDDER:NX + ELEVATOR + 1, :]) / scale)
 
 
 def _ipopt_options(callback: DeadlineCallback) -> dict[str, Any]:
@@ -210,14 +241,13 @@ class MultipleShootingOCP:
         started = time.perf_counter()
         self.shape = shape
         n, slots = shape.nodes, shape.slots
-        X, U, T = ca.MX.sym("X", NX, n + 1), ca.MX.sym("U", NU, n), ca.MX.sym("T")
+        Z, rates, T = ca.MX.sym("Z", NZ, n + 1), ca.MX.sym("R", NU, n), ca.MX.sym("T")
         par = {"x_start": ca.MX.sym("x_start", NX), "u_start": ca.MX.sym("u_start", NU),
                "goal": ca.MX.sym("goal", 3), "goal_r": ca.MX.sym("goal_r"),
                "normals": ca.MX.sym("normals", 3 * slots, n + 1),
                "offsets": ca.MX.sym("offsets", slots, n + 1),
                "drifts": ca.MX.sym("drifts", slots, n + 1)}
-        dfins = _fin_changes(U, par["u_start"])
-        self.constraints = _constraints(shape, X, U, T, dfins, par)
+        self.constraints = _constraints(shape, Z, rates, T, par)
         sizes = [row.size for row in self.constraints]
         ends = np.cumsum([0, *sizes])
         self._rows = {row.name: slice(int(a), int(b))
@@ -226,12 +256,12 @@ class MultipleShootingOCP:
                                    for row in self.constraints]).astype(float)
         self.ubg = np.concatenate([np.broadcast_to(row.upper, row.size)
                                    for row in self.constraints]).astype(float)
-        w = ca.vertcat(ca.vec(X), ca.vec(U), T)
+        w = ca.vertcat(ca.vec(Z), ca.vec(rates), T)
         params = ca.vertcat(par["x_start"], par["u_start"], par["goal"], par["goal_r"],
                             ca.vec(par["normals"]), ca.vec(par["offsets"]), ca.vec(par["drifts"]))
-        self._layout = (NX * (n + 1), NU * n)
+        self._layout = (NZ * (n + 1), NU * n)
         self._callback = DeadlineCallback(w.numel(), int(ends[-1]), params.numel())
-        nlp = {"x": w, "f": _objective(shape.vehicle, U, T, dfins),
+        nlp = {"x": w, "f": _objective(shape, Z, rates, T),
                "g": ca.vertcat(*(row.expression for row in self.constraints)), "p": params}
         self.solver = ca.nlpsol("npo", "ipopt", nlp, _ipopt_options(self._callback))
         self.build_time = time.perf_counter() - started
@@ -243,14 +273,16 @@ class MultipleShootingOCP:
     def _variable_bounds(self, bounds: tuple[np.ndarray, np.ndarray], T_guess: float,
                          corridor: np.ndarray, trust: float) -> tuple[np.ndarray, np.ndarray]:
         p, n = self.shape.vehicle, self.shape.nodes
-        lo_x = np.full((NX, n + 1), -np.inf)
-        hi_x = np.full((NX, n + 1), np.inf)
+        lo_x = np.full((NZ, n + 1), -np.inf)
+        hi_x = np.full((NZ, n + 1), np.inf)
         # inside the bounds, and within ``trust`` m (per axis) of the warm start
         lo_x[POSITION] = np.maximum((bounds[0] + BOUND_MARGIN)[:, None], corridor.T - trust)
         hi_x[POSITION] = np.minimum((bounds[1] - BOUND_MARGIN)[:, None], corridor.T + trust)
         lo_x[THETA], hi_x[THETA] = -(p.pitch_cmd_max - PITCH_MARGIN), p.pitch_cmd_max - PITCH_MARGIN
-        lo_u = np.tile([[-p.fin_max], [-p.fin_max], [p.thrust_min]], (1, n))
-        hi_u = np.tile([[p.fin_max], [p.fin_max], [p.thrust_max]], (1, n))
+        lo_x[NX:] = np.array([[-p.fin_max], [-p.fin_max], [p.thrust_min]])
+        hi_x[NX:] = np.array([[p.fin_max], [p.fin_max], [p.thrust_max]])
+        slew = np.array([[p.fin_rate_max], [p.fin_rate_max], [thrust_rate_max(p)]])
+        lo_u, hi_u = np.tile(-slew, (1, n)), np.tile(slew, (1, n))
         lbw = np.concatenate([lo_x.ravel(order="F"), lo_u.ravel(order="F"), [0.3 * T_guess]])
         ubw = np.concatenate([hi_x.ravel(order="F"), hi_u.ravel(order="F"), [3.0 * T_guess]])
         return lbw, ubw
@@ -275,8 +307,9 @@ class MultipleShootingOCP:
                                  half_spaces.normals.reshape(n + 1, 3 * slots).T.ravel(order="F"),
                                  half_spaces.offsets.T.ravel(order="F"),
                                  half_spaces.drifts.T.ravel(order="F")])
-        w0 = np.concatenate([warm.states.T.ravel(order="F"), warm.controls.T.ravel(order="F"),
-                             [warm.T]])
+        guess = np.hstack([warm.states, warm.actuators])
+        rates = np.diff(warm.actuators, axis=0) * (n / warm.T)
+        w0 = np.concatenate([guess.ravel(), rates.ravel(), [warm.T]])
         lbw, ubw = self._variable_bounds(bounds, warm.T, warm.states[:, POSITION], trust)
         w0 = np.clip(w0, lbw, ubw)
         self._callback.arm(deadline)
@@ -285,10 +318,11 @@ class MultipleShootingOCP:
         solve_time = time.perf_counter() - started
         stats = self.solver.stats()
         w = np.asarray(out["x"]).ravel()
-        nx_total, nu_total = self._layout
+        nz_total, nu_total = self._layout
+        nodes = w[:nz_total].reshape(n + 1, NZ)
         return OCPSolution(
-            states=w[:nx_total].reshape(n + 1, NX),
-            controls=w[nx_total:nx_total + nu_total].reshape(n, NU), T=float(w[-1]),
+            states=nodes[:, :NX], actuators=nodes[:, NX:],
+            rates=w[nz_total:nz_total + nu_total].reshape(n, NU), T=float(w[-1]),
             g=np.asarray(out["g"]).ravel(), converged=bool(stats["success"]),
             interrupted=self._callback.stopped, ipopt_return=str(stats["return_status"]),
             iterations=int(stats.get("iter_count", -1)), build_s=self.build_time,

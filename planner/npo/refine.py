@@ -75,14 +75,17 @@ class Refinement:
 
 def _warm_start(traj: Trajectory, nodes: int | None = None) -> WarmStart:
     """``traj`` sampled at ``nodes`` + 1 evenly spaced nodes (default: one interval per
-    ``NODE_SPACING`` s, 10 to 600), each interval's control the mean over it."""
+    ``NODE_SPACING`` s, 10 to 600), each node's actuators the mean of the controls
+    flown within half an interval of it."""
     T0 = traj.duration
     n = nodes or int(np.clip(round(T0 / NODE_SPACING), 10, 600))
     times = np.linspace(0.0, T0, n + 1)
     index = np.clip(np.searchsorted(traj.t, times), 0, len(traj.t) - 1)
-    U0 = np.array([traj.controls[index[k]:max(index[k + 1], index[k] + 1)].mean(axis=0)
-                   for k in range(n)])
-    return WarmStart(traj.states[index], U0, T0)
+    edges = np.clip(np.searchsorted(traj.t, times + 0.5 * T0 / n), 1, len(traj.t))
+    starts = np.concatenate([[0], edges[:-1]])
+    actuators = np.array([traj.controls[a:max(b, a + 1)].mean(axis=0)
+                          for a, b in zip(starts, edges, strict=True)])
+    return WarmStart(traj.states[index], actuators, T0)
 
 
 def _limit(deadline: Deadline) -> float | None:
@@ -124,7 +127,7 @@ def refine(problem: PlanningProblem, warm: Trajectory, u_start: np.ndarray, dead
     if deadline.expired():
         return _ended(out_of_time, "the deadline passed before the solver build", limit)
     guess = _warm_start(warm, nodes)
-    n = len(guess.controls)
+    n = guess.nodes
     built = time.perf_counter()
     ocp = ocp_for(OCPShape(problem.vehicle, n, 2 * SLOTS, SUBSTEPS))
     build_s = time.perf_counter() - built
@@ -147,7 +150,7 @@ def refine(problem: PlanningProblem, warm: Trajectory, u_start: np.ndarray, dead
     if deadline.expired():
         return _ended(out_of_time, "the deadline passed before the certificate", limit, n,
                       build_s, solution)
-    flight = track(problem.vehicle, solution.states, solution.controls, solution.T, u_start)
+    flight = track(problem.vehicle, solution.states, solution.actuators, solution.T, u_start)
     certificate = certify(problem, flight)
     if not certificate.passed:
         return _ended(RefineStatus.CERTIFICATE_FAILED, str(certificate.reason), limit, n,

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import dataclasses
 
+import numpy as np
 import pytest
 
+from rksp.dynamics.model import mass_matrix
 from rksp.dynamics.parameters import (
     DOCS_PATH,
     ParameterError,
@@ -35,6 +37,15 @@ def test_sources_follow_the_damage_rule() -> None:
         assert rows[name].source.startswith("Prestero")
     assert rows["Xuu"].source == "seed A.1"
     assert rows["m"].value == 31.0
+
+
+def test_added_mass_is_symmetric_positive_definite_and_consistent() -> None:
+    """An ideal fluid's added mass is symmetric; Prestero's identity Z_vp = Y_vdot holds."""
+    p = VehicleParameters.default()
+    m = mass_matrix(p)
+    assert np.array_equal(m, m.T)
+    assert np.linalg.eigvalsh(m).min() > 0.0
+    assert p.Zvp == p.Yvdot
 
 
 def test_docs_page_is_rendered_from_the_table() -> None:

@@ -60,10 +60,8 @@ def test_zero_fins_600s_no_divergence(sim: ClosedLoopSimulator, straight: bool) 
 
 
 def _kinetic_energy(states: np.ndarray, p: VehicleParameters) -> np.ndarray:
-    m = mass_matrix(p)
-    m_sym = 0.5 * (m + m.T)
     nu = states[:, 6:12]
-    return 0.5 * np.einsum("ni,ij,nj->n", nu, m_sym, nu)
+    return 0.5 * np.einsum("ni,ij,nj->n", nu, mass_matrix(p), nu)
 
 
 def test_kinetic_energy_decays_with_zero_thrust(sim: ClosedLoopSimulator) -> None:
