@@ -42,11 +42,18 @@ def trimmed(p: VehicleParameters, x: np.ndarray) -> np.ndarray:
                                               p.thrust_max))])
 
 
+def _symbolic(*values: object) -> bool:
+    return any(isinstance(v, ca.SX | ca.MX | ca.DM) for v in values)
+
+
 def _clip(value: Expr, low: float | Expr, high: float | Expr) -> Expr:
-    return ca.fmin(ca.fmax(value, low), high)
+    if _symbolic(value, low, high):
+        return ca.fmin(ca.fmax(value, low), high)
+    return np.minimum(np.maximum(value, low), high)
 
 
-def actuator_step(actual: Expr, command: Expr, dt: float, p: VehicleParameters) -> Expr:
+def actuator_step(actual: Expr, command: Expr, dt: float | Expr,
+                  p: VehicleParameters) -> Expr:
     """Actuator positions after one step ``dt`` (s).
 
     Parameters
@@ -54,8 +61,9 @@ def actuator_step(actual: Expr, command: Expr, dt: float, p: VehicleParameters) 
     actual : [rudder (rad), elevator (rad), thrust (N)] at the start of the step.
     command : the autopilot's commands, same layout.
     """
-    fin_gain = 1.0 - math.exp(-dt / p.fin_tau)
-    thrust_gain = 1.0 - math.exp(-dt / p.thrust_tau)
+    exp = ca.exp if _symbolic(dt) else math.exp
+    fin_gain = 1.0 - exp(-dt / p.fin_tau)
+    thrust_gain = 1.0 - exp(-dt / p.thrust_tau)
     max_slew = p.fin_rate_max * dt
     fins = []
     for i in (0, 1):
@@ -64,4 +72,23 @@ def actuator_step(actual: Expr, command: Expr, dt: float, p: VehicleParameters) 
         fins.append(_clip(actual[i] + slew, -p.fin_max, p.fin_max))
     thrust_cmd = _clip(command[2], p.thrust_min, p.thrust_max)
     thrust = actual[2] + thrust_gain * (thrust_cmd - actual[2])
-    return ca.vertcat(fins[0], fins[1], thrust)
+    if _symbolic(actual, command, dt):
+        return ca.vertcat(fins[0], fins[1], thrust)
+    return np.array([fins[0], fins[1], thrust], dtype=float)
+
+
+def drive_actuators(actual: Expr, desired: Expr, dt: float | Expr,
+                    p: VehicleParameters) -> Expr:
+    """Actuator positions after ``dt`` (s) when a controller wants them at ``desired``
+    (rad, rad, N): it commands through the lags (the command that lands on ``desired``
+    in one step, ``actual + (desired - actual) / (1 - exp(-dt / tau))``), and
+    :func:`actuator_step` applies the lag, slew and range limits to it.  The tracker and
+    the mission's plant apply their controls through this; numpy or CasADi."""
+    if _symbolic(actual, desired, dt):
+        exp = ca.exp
+        gains = ca.vertcat(1.0 - exp(-dt / p.fin_tau), 1.0 - exp(-dt / p.fin_tau),
+                           1.0 - exp(-dt / p.thrust_tau))
+    else:
+        gains = 1.0 - np.exp(-float(dt) / np.array([p.fin_tau, p.fin_tau, p.thrust_tau]))
+    command = actual + (desired - actual) / gains
+    return actuator_step(actual, command, dt, p)

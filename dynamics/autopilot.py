@@ -10,11 +10,12 @@ Three decoupled cascades, evaluated once per control step ``dt``:
 - speed: thrust = drag feed-forward ``-Xuu u_cmd^2`` plus PI on surge speed.
 
 Limits (Table 1): commanded pitch +-12 deg (the reference is held 0.5 deg
-inside, so the actual pitch stays within +-12 deg), pitch and yaw rate references
-+-3 deg/s, fins +-15 deg.  Every integrator uses clamping anti-windup: it
-only integrates while the output it feeds is not saturated.  The +-30 deg
-per-command heading limit belongs to guidance (:func:`limit_heading_command`),
-so the autopilot itself accepts any heading command.
+inside, so the actual pitch stays within +-12 deg), pitch and yaw rate
+references +-3 deg/s (held 0.15 deg/s inside, for the same reason), fins
++-15 deg.  Every integrator uses clamping anti-windup: it only integrates
+while the output it feeds is not saturated.  The +-30 deg per-command
+heading limit belongs to guidance (:func:`limit_heading_command`), so the
+autopilot itself accepts any heading command.
 """
 
 from __future__ import annotations
@@ -48,6 +49,7 @@ class AutopilotGains:
     k_w: float = 3.0         # rad/(m/s), heave velocity -> elevator (heave-pitch mode)
     k_u: float = 20.0        # N/(m/s), speed error -> thrust
     pitch_margin: float = 0.008726646259971648  # rad (0.5 deg) kept below the pitch limit
+    rate_margin: float = 0.0026179938779914945  # rad/s (0.15 deg/s) kept below the rate limits
     k_ui: float = 2.0        # N/m, integral of speed error -> thrust
 
 
@@ -98,7 +100,9 @@ def autopilot(x: Expr, integrators: Expr, reference: Expr, dt: float, p: Vehicle
     psi_cmd, z_cmd, u_cmd = reference[0], reference[1], reference[2]
     g = gains
 
-    psi_rate_ref = _sat(g.k_psi * wrap_angle(psi_cmd - psi), p.yaw_rate_max)
+    # the rate references stay rate_margin inside the limits: the PI loops' overshoot
+    # (about 0.1 deg/s) then keeps the actual rates within them
+    psi_rate_ref = _sat(g.k_psi * wrap_angle(psi_cmd - psi), p.yaw_rate_max - g.rate_margin)
     # Nuudr < 0: positive rudder yaws to port, hence the minus sign.
     rudder_neg, i_r = _pi_with_clamping(psi_rate_ref - psi_rate, integrators[0],
                                         g.k_r, g.k_ri, p.fin_max, dt)
@@ -108,7 +112,8 @@ def autopilot(x: Expr, integrators: Expr, reference: Expr, dt: float, p: Vehicle
     # overshoot keeps the actual pitch within +-pitch_cmd_max
     pitch_ref_neg, i_z = _pi_with_clamping(depth_error, integrators[2], g.k_z,
                                            g.k_zi, p.pitch_cmd_max - g.pitch_margin, dt)
-    theta_rate_ref = _sat(g.k_theta * (-pitch_ref_neg - theta), p.pitch_rate_max)
+    theta_rate_ref = _sat(g.k_theta * (-pitch_ref_neg - theta),
+                          p.pitch_rate_max - g.rate_margin)
     # Muuds < 0: positive elevator pitches nose down, hence the minus sign.
     elevator_neg, i_q = _pi_with_clamping(theta_rate_ref - theta_rate, integrators[1],
                                           g.k_q, g.k_qi, p.fin_max, dt)

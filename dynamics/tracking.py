@@ -5,11 +5,11 @@ controls alone diverges from any plan within a minute, whatever its
 quality.  The certificate therefore flies the optimised controls as
 feed-forward plus a fixed LQR feedback on the deviation from the
 optimised trajectory, expressed in the path frame (position error rotated
-by the reference heading).  The gain comes from the discrete Riccati
-equation of the model linearised at straight, level cruise.  The flown
-samples (states and the controls actually applied, clipped to the fin and
-thrust limits and to the fin and thrust slew limits of
-:mod:`rksp.dynamics.actuators`) are the refined trajectory.
+by the reference heading), applied through the actuator model of
+:mod:`rksp.dynamics.actuators` (lags, slew and range: ``drive_actuators``).
+The gain comes from the discrete Riccati equation of the model linearised
+at straight, level cruise.  The flown samples (states and the actuator
+positions the model reached) are the refined trajectory.
 
 The reference between shooting nodes is the model integrated from each node
 under that interval's actuator ramp (the OCP's actuators are linear in time
@@ -25,7 +25,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from rksp.dynamics.actuators import slew_limits, thrust_rate_max
+from rksp.dynamics.actuators import drive_actuators
 from rksp.dynamics.compiled import NativeFunction, compile_native
 from rksp.dynamics.integrator import rk4
 from rksp.dynamics.model import auv_ode
@@ -104,13 +104,11 @@ def tracked_control(p: VehicleParameters, gain: np.ndarray, x: np.ndarray,
                     reference: np.ndarray, feed_forward: np.ndarray, previous: np.ndarray,
                     slew_step: float) -> np.ndarray:
     """The tracker's control at state ``x``: ``feed_forward`` minus the LQR ``gain`` on the
-    path-frame deviation from ``reference``, held to the slew limits over ``slew_step``
-    (s) from ``previous`` and to the fin and thrust bounds."""
-    u = feed_forward - gain @ path_frame_error(x, reference)
-    slew = np.array(slew_limits(p, slew_step))
-    u = np.clip(u, previous - slew, previous + slew)
-    return np.clip(u, [-p.fin_max, -p.fin_max, p.thrust_min], [p.fin_max, p.fin_max,
-                                                                p.thrust_max])
+    path-frame deviation from ``reference``, as the actuators, at ``previous``, reach it
+    in ``slew_step`` s (:func:`rksp.dynamics.actuators.drive_actuators`: lags, slew and
+    range)."""
+    desired = feed_forward - gain @ path_frame_error(x, reference)
+    return np.asarray(drive_actuators(np.asarray(previous, dtype=float), desired, slew_step, p))
 
 
 def track(p: VehicleParameters, nodes: np.ndarray, actuators: np.ndarray, T: float,
@@ -164,11 +162,7 @@ def _tracking_rollout(p: VehicleParameters) -> tuple[ca.Function, NativeFunction
     c, s = ca.cos(ref[PSI]), ca.sin(ref[PSI])
     rotated = ca.vertcat(c * e[0] + s * e[1], -s * e[0] + c * e[1], e[2:PSI],
                          ca.atan2(ca.sin(e[PSI]), ca.cos(e[PSI])), e[PSI + 1:])
-    u = feed_forward - gain @ rotated
-    slew = ca.vertcat(p.fin_rate_max, p.fin_rate_max, thrust_rate_max(p)) * h_slew
-    u = ca.fmin(ca.fmax(u, previous - slew), previous + slew)
-    u = ca.fmin(ca.fmax(u, ca.DM([-p.fin_max, -p.fin_max, p.thrust_min])),
-                ca.DM([p.fin_max, p.fin_max, p.thrust_max]))
+    u = drive_actuators(previous, feed_forward - gain @ rotated, h_slew, p)
     x_next = rk4(auv_ode(p), x, u, h, FINE_SUBSTEPS)
     per_step = ca.vertcat(feed_forward, ref, h, h_slew, gain.reshape((-1, 1)))
     step = ca.Function("track_step", [ca.vertcat(x, previous), per_step],

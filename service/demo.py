@@ -34,7 +34,7 @@ class DemoFigures:
     def lines(self) -> list[str]:
         """Human-readable figures, one per line."""
         return [
-            "turning circle under autopilot (3 deg/s limit): radius"
+            "turning circle under autopilot (3 deg/s limit, 0.15 deg/s margin): radius"
             f" {self.autopilot_turn_radius:.2f} m,"
             f" yaw rate {np.degrees(self.autopilot_turn_rate):.3f} deg/s",
             f"turning circle at full rudder (15 deg, open loop): radius"

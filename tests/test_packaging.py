@@ -328,7 +328,7 @@ def test_demo_runs_from_the_installed_wheel(planner_venv: Path, tmp_path: Path) 
     result = _run([_bin(planner_venv, "rksp"), "demo", "--plot", "demo.png"], cwd=tmp_path,
                   timeout=RUN_TIMEOUT)
     assert "turning circle under autopilot" in result.stdout, _report(result)
-    assert "radius 29." in result.stdout, _report(result)
+    assert "radius 31." in result.stdout, _report(result)
     assert (tmp_path / "demo.png").read_bytes()[:8] == PNG_SIGNATURE
     assert (tmp_path / "rksp-demo-plan.png").read_bytes()[:8] == PNG_SIGNATURE
     payload = json.loads((tmp_path / "rksp-demo-plan.json").read_text(encoding="utf-8"))

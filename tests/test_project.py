@@ -105,7 +105,7 @@ def test_cli_demo_prints_figures_and_writes_png(tmp_path: Path) -> None:
     result = subprocess.run([sys.executable, "-m", "rksp.service.cli", "demo", "--plot", str(plot)],
                             cwd=ROOT, capture_output=True, text=True, timeout=300, env=env)
     assert result.returncode == 0, result.stderr
-    assert "radius 29." in result.stdout
+    assert "radius 31." in result.stdout
     assert "depth step 30 -> 50 m" in result.stdout
     assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
@@ -117,6 +117,6 @@ def test_cli_rejects_unknown_command() -> None:
     assert "invalid choice" in result.stderr
 
 
-@pytest.mark.parametrize("figure", ["29.5 m", "2.55 m", "1.088 m/s"])
+@pytest.mark.parametrize("figure", ["31.0 m", "2.55 m", "1.088 m/s"])
 def test_readme_states_the_documented_figures(figure: str) -> None:
     assert figure in (ROOT / "README.md").read_text(encoding="utf-8")

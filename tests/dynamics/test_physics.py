@@ -18,7 +18,8 @@ from rksp.dynamics.simulator import ClosedLoopSimulator
 from rksp.dynamics.state import PHI, THETA, U
 
 DOC_SURGE_AT_NOMINAL_THRUST = 1.088     # m/s, sqrt(X_prop / -Xuu) with X_prop = 5.12 N
-DOC_AUTOPILOT_TURN_RADIUS = 29.5        # m, at the 3 deg/s yaw-rate limit and 1.543 m/s
+DOC_AUTOPILOT_TURN_RADIUS = 31.0        # m, at 2.85 deg/s (the 3 deg/s limit less the
+#                                          autopilot's 0.15 deg/s margin) and 1.543 m/s
 DOC_FULL_RUDDER_TURN_RADIUS = 2.55      # m, open loop, rudder +15 deg, cruise thrust
 RATE_LIMIT = math.radians(3.0)
 TOL = 1.05
@@ -82,8 +83,10 @@ def test_kinetic_energy_decays_with_zero_thrust(sim: ClosedLoopSimulator) -> Non
 def test_turning_circle_under_autopilot(sim: ClosedLoopSimulator) -> None:
     turn = mv.autopilot_turn(sim)
     assert turn.radius == pytest.approx(DOC_AUTOPILOT_TURN_RADIUS, rel=0.05)
-    assert turn.radius == pytest.approx(sim.params.cruise_speed / RATE_LIMIT, rel=0.05)
-    assert abs(turn.yaw_rate) == pytest.approx(RATE_LIMIT, rel=0.02)
+    reference = RATE_LIMIT - sim.gains.rate_margin
+    assert turn.radius == pytest.approx(sim.params.cruise_speed / reference, rel=0.02)
+    assert abs(turn.yaw_rate) == pytest.approx(reference, rel=0.02)
+    assert abs(turn.yaw_rate) <= RATE_LIMIT
 
 
 def test_turning_circle_at_full_rudder(sim: ClosedLoopSimulator) -> None:

@@ -139,9 +139,10 @@ def _fast_turn(problem: PlanningProblem) -> tuple[Trajectory, dict[str, Any], in
 
 
 def _big_fins(problem: PlanningProblem) -> tuple[Trajectory, dict[str, Any], int]:
-    # at 0.2 m/s the fins are weak: the rudder opens to 17.7 deg for a 1.5 deg/s turn
+    # at 0.2 m/s the fins are weak: the rudder opens beyond 15 deg for a 1.5 deg/s turn
+    # (the autopilot's reference: this vehicle's 1.65 deg/s less its 0.15 deg/s margin)
     traj = fly(problem, (0.5, 0.0, 0.2), 200, speed=0.2, fin_max=math.radians(20.0),
-               yaw_rate_max=math.radians(1.5))
+               yaw_rate_max=math.radians(1.65))
     return traj, {}, first(np.degrees(np.abs(traj.controls[:, :2])).max(axis=1) > 15.0)
 
 

@@ -215,7 +215,7 @@ def test_obstacle_near_the_goal_is_avoided_with_the_goal_as_local_goal(setting: 
 def test_conflict_sooner_than_reaction_time_uses_reactive_methods(
         setting: tuple, ahead: float, reaction: float, method: str) -> None:
     raw, problem, traj = setting
-    t_now = 100.0
+    t_now = 140.0      # a moment of the seed-0 plan where the two cases arise as described
     blocker = _sphere_on_path(traj, t_now + ahead, 4.0, "close")
     update = ObstacleUpdate(static=(parse_obstacle(blocker, "close"),))
     # the reaction time puts LS beyond CP1: methods 1 and 2 cannot apply
@@ -235,9 +235,9 @@ def test_method_2_extracts_the_branch_when_the_local_tree_is_cut_short(setting: 
     raw, problem, traj = setting
     blocker = _sphere_on_path(traj, 300.0, 10.0, "b")
     update = ObstacleUpdate(static=(parse_obstacle(blocker, "b"),))
-    # four iterations (a deterministic stand-in for a spent time budget): the local tree
+    # six iterations (a deterministic stand-in for a spent time budget): the local tree
     # cannot reach LG, so method 1 fails and method 2 extracts its branch nearest LG
-    replanner = Replanner(problem, budget=5.0, local_iterations=4)
+    replanner = Replanner(problem, budget=5.0, local_iterations=6)
     result = replanner.replan(traj, 1, 100.0, update)
     assert result.tried[0] == MethodAttempt(ReplanMethod.LOCAL_KINODYNAMIC_PLANNING, False,
                                             "local tree did not reach LG (APPROXIMATE)")
@@ -275,19 +275,22 @@ def test_tracking_back_joins_the_old_plan_within_tolerance(setting: tuple) -> No
     error = join_error(flown, reference.states)
     assert error[0] > 1.0 and error[-1] <= 1.0          # off at first, joined at the end
     assert np.abs(applied[:, :2]).max() <= problem.vehicle.fin_max + 1e-12
-    # the compiled tracker is the documented law: an independent step-by-step replay
+    # the compiled tracker is the documented law: an independent step-by-step replay, the
+    # wanted control reached through the actuators' lags (commanded through them), slew
+    # and range
     stepper, gain = FineStepper(problem.vehicle), lqr_gain(problem.vehicle, 0.1)
     x, previous = start.copy(), reference.controls[0].copy()
     vehicle = problem.vehicle
-    thrust_slew = (vehicle.thrust_max - vehicle.thrust_min) / vehicle.thrust_tau   # N/s
-    slew = np.array([vehicle.fin_rate_max * 0.1] * 2 + [thrust_slew * 0.1])
-    low = np.array([-problem.vehicle.fin_max, -problem.vehicle.fin_max,
-                    problem.vehicle.thrust_min])
-    high = np.array([problem.vehicle.fin_max, problem.vehicle.fin_max,
-                     problem.vehicle.thrust_max])
+    lag = 1.0 - np.exp(-0.1 / np.array([vehicle.fin_tau, vehicle.fin_tau, vehicle.thrust_tau]))
+    low = np.array([-vehicle.fin_max, -vehicle.fin_max, vehicle.thrust_min])
+    high = np.array([vehicle.fin_max, vehicle.fin_max, vehicle.thrust_max])
+    fin_slew = vehicle.fin_rate_max * 0.1
     for j in range(300):
-        u = reference.controls[j] - gain @ path_frame_error(x, reference.states[j])
-        u = np.clip(np.clip(u, previous - slew, previous + slew), low, high)
+        wanted = reference.controls[j] - gain @ path_frame_error(x, reference.states[j])
+        command = np.clip(previous + (wanted - previous) / lag, low, high)
+        change = lag * (command - previous)
+        change[:2] = np.clip(change[:2], -fin_slew, fin_slew)
+        u = np.clip(previous + change, low, high)
         x = stepper(x, u, float(reference.t[j + 1] - reference.t[j]))
         previous = u
         assert np.allclose(x, flown[j + 1], atol=1e-9)
