@@ -146,16 +146,19 @@ def test_a_refined_plan_that_breaks_a_limit_the_unrefined_keeps_is_not_flown(
     assert report is not None and not report.passed
 
 
-@pytest.mark.parametrize("budget", [0.5, 2.0])
+@pytest.mark.parametrize("budget", [0.5, 2.0, 10.0])
 def test_the_budget_covers_the_whole_call(budget: float, sim: ClosedLoopSimulator) -> None:
     """RKP, pruning, the solver build, IPOPT and the checks all end by one deadline; the
-    stated margin (1 s) covers the granularity of a stage's last step (a shortcut flown,
-    an IPOPT iteration, the flyability check) on this noisy machine."""
+    stated margin (1 s, or 20 % of a longer budget) covers the granularity of a stage's
+    last step (a shortcut flown, an IPOPT iteration, the flyability check; at 10 s the
+    maze's solver build, ~1.5-3 s, is not interruptible) on this noisy machine."""
+    margin = max(1.0, 0.2 * budget)
     maze = build_problem(builtin_scenario("maze-like"))
     assert isinstance(maze, PlanningProblem)
     started = clock()
     result = plan(maze, SETTINGS, Deadline.after(budget), sim=sim)
     elapsed = clock() - started
-    assert elapsed <= budget + 1.0, (elapsed, result.stats.timings)
-    assert result.refinement is not RefineStatus.REFINED   # a maze is not refined in 2 s
-    assert result.stats.timings.total_s <= budget + 1.0
+    assert elapsed <= budget + margin, (elapsed, result.stats.timings)
+    if budget <= 2.0:
+        assert result.refinement is not RefineStatus.REFINED   # a maze is not refined in 2 s
+    assert result.stats.timings.total_s <= budget + margin
