@@ -133,6 +133,12 @@ class Replanner:
         if method is not None:
             current = self._refined(call, current, t_now, update.moving)
             remaining = find_conflict(current, t_now, checker, update.moving)
+        if method is not None and not self._check(call, current, static, update.moving,
+                                                  remaining is not None):
+            # never returned as a success: the methods' plan is dropped for the fallback
+            tried.append((method, Rejection(f"the repaired plan is not flyable: "
+                                            f"{call.flyability and call.flyability.reason}")))
+            method = None
         if method is None:
             fallback, manoeuvre = self.sections.fallback(plan, t_now, found[0], static,
                                                          update.moving)
@@ -144,15 +150,19 @@ class Replanner:
         if remaining is not None:
             cp1_t = float(current.t[remaining[0]])
             left = RemainingConflict(cp1_t, round(cp1_t - t_now, 2))
-        self._check(call, current, static, update.moving)
         return ReplanResult(ReplanStatus.REPLANNED, current, version + 1, method,
                             _attempts(tried), call.stats(conflict, left))
 
     def _check(self, call: CallRecord, plan: Trajectory, static: list[Obstacle],
-               moving: Sequence[MovingObstacle]) -> None:
+               moving: Sequence[MovingObstacle], conflict_left: bool = False) -> bool:
         """The flyability check of the whole plan a call returns (section, join and rest)
-        against the obstacles it knows, the moving ones at each sample's time."""
-        call.flyability = check_flyable(plan, self.problem, static=static, moving=moving)
+        against the obstacles it knows, the moving ones at each sample's time; recorded
+        for the call's stats.  Whether it passed, its clearance checks aside when the
+        plan is returned with a known conflict left (reported, for the next call)."""
+        call.flyability = report = check_flyable(plan, self.problem, static=static,
+                                                 moving=moving)
+        clearance = {"static_clearance", "moving_clearance"}
+        return report.passed or (conflict_left and set(report.failed) <= clearance)
 
     def _repair(self, plan: Trajectory, t_now: float, found: tuple[int, int],
                 static: list[Obstacle], update: ObstacleUpdate, call: CallRecord
@@ -281,16 +291,18 @@ class Replanner:
             return Rejection(f"local tree did not reach the goal ({tree.status.value})")
         return self._finish(tree.trajectory, float(plan.t[ls]),
                             self.sections.actuators(plan, ls), call,
-                            lambda section: self._joined_at_goal(plan, ls, section, moving),
+                            lambda section: self._joined_at_goal(plan, ls, section, static,
+                                                                 moving),
                             static, moving, self.problem.goal)
 
     def _joined_at_goal(self, plan: Trajectory, ls: int, section: Trajectory,
-                        moving: Sequence[MovingObstacle]) -> Outcome:
+                        static: list[Obstacle], moving: Sequence[MovingObstacle]) -> Outcome:
         new = self.sections.splice(plan, ls, [section])
         if first_conflict(new.t[ls:], new.states[ls:, :3], moving,
                           self.problem.scenario.clearance):
             return Rejection("the spliced plan meets a moving obstacle")
-        return new
+        return self.sections.unflyable(new, float(plan.t[ls]), section.duration, static,
+                                       moving) or new
 
     def _resume(self, plan: Trajectory, version: int, t_now: float, static: list[Obstacle],
                 moving: Sequence[MovingObstacle], call: CallRecord) -> ReplanResult:
@@ -301,7 +313,10 @@ class Replanner:
         method = ReplanMethod.LOCAL_KINODYNAMIC_PLANNING
         if isinstance(outcome, Trajectory):
             outcome = self._refined(call, outcome, t_now, moving)
-            self._check(call, outcome, static, moving)
+            if not self._check(call, outcome, static, moving):
+                outcome = Rejection(f"the plan to the goal is not flyable: "
+                                    f"{call.flyability and call.flyability.reason}")
+        if isinstance(outcome, Trajectory):
             return ReplanResult(ReplanStatus.REPLANNED, outcome, version + 1, method,
                                 (MethodAttempt(method, True, "LS to the goal"),),
                                 call.stats(resumed_from_t=float(plan.t[ls])))

@@ -12,7 +12,7 @@ re-planner's next conflict check.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 
 import numpy as np
 
@@ -40,6 +40,9 @@ REJOIN_AHEAD = 60.0      # m: nearer rejoin points are dropped (two turning radi
 EVADE_TIME = 20.0        # s of the reactive methods' evasive edge
 JOIN_TIME = 120.0        # s: longest tracking flight until back on the old plan
 JOIN_MARGIN = 10.0       # s past the longest join that a spliced plan's check covers
+APPROACH_LEGS = 4        # old-plan points flown to by line of sight, at most, before tracking back
+APPROACH_STEPS = 1200    # control steps a leg of the approach may take
+APPROACH_SEARCH = 3000   # samples of the old plan searched for the approach's end
 JOIN_POSITION = 0.05     # m: back on the old plan (with JOIN_ANGLE, JOIN_SPEED)
 JOIN_ANGLE = 0.005       # rad
 JOIN_SPEED = 0.01        # m/s, and rad/s for the rates
@@ -118,30 +121,71 @@ class SectionBuilder:
                resume: int, static: list[Obstacle], moving: Sequence[MovingObstacle]
                ) -> Trajectory | Rejection:
         """``base`` up to LS, the local ``section``, then back onto ``plan`` at or after
-        sample ``resume``: tracked back onto it (:meth:`track_back`; what is new is checked
-        in space-time, the rest of ``plan`` is left to the caller's next conflict check),
-        or else ``plan`` re-flown through its points (all checked).  A tracked join that
-        breaks a flight limit (the tracker keeps none but the actuators') gives way to the
-        re-flown one when that one keeps them.  A plan, or why not."""
-        clearance = self.problem.scenario.clearance
+        sample ``resume``, the first of these that keeps every flight limit over what is
+        new (:meth:`unflyable`; the LQR tracker keeps none but the actuators'): tracked
+        straight back onto it (:meth:`track_back`; what is new is checked in space-time,
+        the rest of ``plan`` is left to the caller's next conflict check); or first
+        brought onto its path by the autopilot (:meth:`approach`) and tracked back from
+        there; or ``plan`` re-flown through its points (all checked).  A plan, or why
+        there is none."""
+        t0 = float(base.t[ls])
         tracked = self.track_back(base, ls, section, plan, resume, static)
-        new: Trajectory | None = None
-        if tracked is not None:
-            new, joined = tracked
-            if first_conflict(new.t[ls:joined + 1], new.states[ls:joined + 1, :3], moving,
-                              clearance):
-                new = None
-            elif self.unflyable(new, float(base.t[ls]), section.duration, static,
-                                moving) is None:
-                return new
+        flaw = self._join_flaw(tracked, ls, t0, section.duration, static, moving)
+        if tracked is not None and flaw is None:
+            return tracked[0]
+        for longer, near in self.approach(section, plan, resume, static):
+            via = self.track_back(base, ls, longer, plan, near, static)
+            via_flaw = self._join_flaw(via, ls, t0, longer.duration, static, moving)
+            if via is not None and via_flaw is None:
+                return via[0]
+            flaw = flaw or via_flaw
         flown = self.refly(base, ls, section, plan, resume, static)
-        if not isinstance(flown, Rejection) and first_conflict(
-                flown.t[ls:], flown.states[ls:, :3], moving, clearance):
-            flown = Rejection("the spliced plan still meets a moving obstacle")
-        if new is not None and (isinstance(flown, Rejection) or self.unflyable(
-                flown, float(base.t[ls]), flown.duration, static, moving) is not None):
-            return new          # the tracked join, not flyable either way: reported
-        return flown
+        if isinstance(flown, Rejection):
+            return flaw or flown
+        if first_conflict(flown.t[ls:], flown.states[ls:, :3], moving,
+                          self.problem.scenario.clearance):
+            return flaw or Rejection("the spliced plan still meets a moving obstacle")
+        return self.unflyable(flown, t0, flown.duration, static, moving) or flown
+
+    def _join_flaw(self, tracked: tuple[Trajectory, int] | None, ls: int, t0: float,
+                   duration: float, static: list[Obstacle],
+                   moving: Sequence[MovingObstacle]) -> Rejection | None:
+        """Why a tracked join (the plan and its join index) is not usable, or None."""
+        if tracked is None:
+            return Rejection("the plan cannot be tracked back onto from the section's end")
+        new, joined = tracked
+        if first_conflict(new.t[ls:joined + 1], new.states[ls:joined + 1, :3], moving,
+                          self.problem.scenario.clearance):
+            return Rejection("the way back onto the plan meets a moving obstacle")
+        return self.unflyable(new, t0, duration, static, moving)
+
+    def approach(self, section: Trajectory, plan: Trajectory, resume: int,
+                 static: list[Obstacle]) -> Iterator[tuple[Trajectory, int]]:
+        """``section`` continued by the autopilot (rate- and pitch-limited, bumpless from
+        the section's end) by line of sight through the points of ``plan`` after
+        ``resume``, which brings the vehicle onto the plan's path: after each of the
+        first ``APPROACH_LEGS`` legs, the section so far and the plan sample nearest its
+        end, to track back from with small errors.  Stops at a leg that fails."""
+        follower = WaypointFollower(self.los, self.checker(static), self.problem.goal)
+        s = self.root(section, len(section.t) - 1)
+        points = reachable_tail(self._rejoin_points(plan, resume), s)[:APPROACH_LEGS]
+        longer = section
+        for point in points:
+            leg = follower.fly_leg(s, point, False, APPROACH_STEPS)
+            if leg is None:
+                return
+            leg_states, leg_controls, s = leg
+            longer = self.splice(longer, len(longer.t) - 1,
+                                 [piece(leg_states, leg_controls, self.sim.dt)])
+            ahead = slice(resume, min(resume + APPROACH_SEARCH, len(plan.t)))
+            gaps = np.linalg.norm(plan.states[ahead, :3] - longer.states[-1, :3], axis=1)
+            yield longer, resume + int(np.argmin(gaps))
+
+    def _rejoin_points(self, plan: Trajectory, resume: int) -> np.ndarray:
+        """Points of ``plan`` every ``REJOIN_SPACING`` m of path after sample ``resume``."""
+        arc = arc_length(plan.states[resume:, :3])
+        marks = np.searchsorted(arc, np.arange(REJOIN_SPACING, arc[-1], REJOIN_SPACING))
+        return plan.states[resume + marks, :3] if len(marks) else np.zeros((0, 3))
 
     def track_back(self, base: Trajectory, ls: int, section: Trajectory, plan: Trajectory,
                    resume: int, static: list[Obstacle]) -> tuple[Trajectory, int] | None:
@@ -190,7 +234,10 @@ class SectionBuilder:
         window = Trajectory(plan.t[first:last + 1], plan.states[first:last + 1],
                             plan.controls[first:last + 1])
         before = plan.controls[first - 1] if first > 0 else None
-        report = check_flyable(window, self.problem, static=static, moving=moving,
+        # clearance is not asked here: what is new is checked against the obstacles
+        # where it is built, and past the join the plan is the old one, whose remaining
+        # conflicts are the caller's (the plan a call returns is checked whole)
+        report = check_flyable(window, self.problem, static=[], moving=(),
                                initial_control=before)
         return None if report.passed else Rejection(f"not flyable: {report.reason}")
 
@@ -202,12 +249,9 @@ class SectionBuilder:
         """``base`` up to LS, the local ``section``, then ``plan`` re-flown through its
         points after sample ``resume`` by line of sight."""
         follower = WaypointFollower(self.los, self.checker(static), self.problem.goal)
-        arc = arc_length(plan.states[resume:, :3])
-        marks = np.searchsorted(arc, np.arange(REJOIN_SPACING, arc[-1], REJOIN_SPACING))
-        points = plan.states[resume + marks, :3] if len(marks) else np.zeros((0, 3))
-        end_state = self.sim.initial_state(section.states[-1])
-        end_state[NX:NX + 3] = section.controls[-1]
-        rest = follower.fly(end_state, reachable_tail(points, end_state))
+        end_state = self.root(section, len(section.t) - 1)
+        rest = follower.fly(end_state, reachable_tail(self._rejoin_points(plan, resume),
+                                                      end_state))
         if rest is None:
             return Rejection("the plan can neither be tracked back onto nor re-flown from the end")
         return self.splice(base, ls, [section, piece(rest.states, rest.controls, self.sim.dt)])

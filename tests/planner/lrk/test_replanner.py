@@ -9,6 +9,7 @@ from rksp.dynamics.parameters import VehicleParameters
 from rksp.dynamics.reference_numpy import rk4_step
 from rksp.dynamics.tracking import FineStepper, lqr_gain, path_frame_error, track_reference
 from rksp.planner.core.deadline import Deadline
+from rksp.planner.core.flyability import check_flyable
 from rksp.planner.core.outcome import RefineStatus, ReplanStatus
 from rksp.planner.core.problem import PlanningProblem, build_problem
 from rksp.planner.core.scenario import builtin_scenario, parse_obstacle
@@ -341,8 +342,10 @@ def test_no_budget_left_means_no_refinement_and_says_so(setting: tuple) -> None:
 
 def test_a_conflict_beyond_the_repairs_of_one_call_is_reported(setting: tuple) -> None:
     raw, problem, traj = setting
+    # (moments where every join of the three repairs keeps the flight limits; at others a
+    # join breaks the pitch limit, that repair is not returned, and its conflict is left)
     blockers = [_sphere_on_path(traj, t, 8.0, f"b{i}")
-                for i, t in enumerate((220.0, 340.0, 460.0, 580.0))]
+                for i, t in enumerate((230.0, 350.0, 470.0, 590.0))]
     update = ObstacleUpdate(static=tuple(parse_obstacle(b, b["id"]) for b in blockers))
     result = Replanner(problem, budget=20.0, refine=False).replan(traj, 1, 100.0, update)
     assert result.status is ReplanStatus.REPLANNED, result.tried
@@ -357,6 +360,29 @@ def test_a_conflict_beyond_the_repairs_of_one_call_is_reported(setting: tuple) -
     for ob in [*raw["obstacles"], *blockers[:3]]:
         assert signed_distance(result.trajectory.states[:, :3], ob).min() >= (
             raw["clearance"] - 1e-6)
+
+
+def test_a_repair_whose_join_breaks_a_flight_limit_is_not_returned(setting: tuple) -> None:
+    raw, problem, traj = setting
+    # here the third repair's every join (tracked back, approached then tracked, or the
+    # rest re-flown) breaks the pitch limit: the first two repairs are returned, the
+    # third conflict is left and reported, and the returned plan keeps every limit
+    blockers = [_sphere_on_path(traj, t, 8.0, f"b{i}")
+                for i, t in enumerate((220.0, 340.0, 460.0, 580.0))]
+    static = tuple(parse_obstacle(b, b["id"]) for b in blockers)
+    result = Replanner(problem, budget=20.0, refine=False).replan(
+        traj, 1, 100.0, ObstacleUpdate(static=static))
+    assert result.status is ReplanStatus.REPLANNED, result.tried
+    assert [entry.succeeded for entry in result.tried].count(True) == 2
+    refused = [entry for entry in result.tried if not entry.succeeded]
+    assert refused and all(entry.reason for entry in refused)
+    assert any("not flyable: pitch" in entry.reason for entry in refused)
+    assert result.stats.remaining_conflict is not None
+    report = check_flyable(result.trajectory, problem, static=[*problem.scenario.obstacles,
+                                                               *static])
+    assert set(report.failed) <= {"static_clearance"}      # only the conflict left
+    assert result.stats.flyability is not None
+    assert result.stats.flyability.failed == report.failed
 
 
 def test_every_conflict_is_repaired_before_the_section_is_refined(setting: tuple) -> None:
