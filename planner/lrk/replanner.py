@@ -133,8 +133,8 @@ class Replanner:
         if method is not None:
             current = self._refined(call, current, t_now, update.moving)
             remaining = find_conflict(current, t_now, checker, update.moving)
-        if method is not None and not self._check(call, current, static, update.moving,
-                                                  remaining is not None):
+        if method is not None and not self._check(call, current, t_now, static,
+                                                  update.moving, remaining is not None):
             # never returned as a success: the methods' plan is dropped for the fallback
             tried.append((method, Rejection(f"the repaired plan is not flyable: "
                                             f"{call.flyability and call.flyability.reason}")))
@@ -142,7 +142,7 @@ class Replanner:
         if method is None:
             fallback, manoeuvre = self.sections.fallback(plan, t_now, found[0], static,
                                                          update.moving)
-            self._check(call, fallback, static, update.moving)
+            self._check(call, fallback, t_now, static, update.moving)
             return ReplanResult(ReplanStatus.NO_SAFE_REPLAN, fallback, version + 1,
                                 ReplanMethod.FALLBACK, _attempts(tried),
                                 call.stats(conflict, fallback=manoeuvre))
@@ -153,14 +153,20 @@ class Replanner:
         return ReplanResult(ReplanStatus.REPLANNED, current, version + 1, method,
                             _attempts(tried), call.stats(conflict, left))
 
-    def _check(self, call: CallRecord, plan: Trajectory, static: list[Obstacle],
+    def _check(self, call: CallRecord, plan: Trajectory, t_now: float, static: list[Obstacle],
                moving: Sequence[MovingObstacle], conflict_left: bool = False) -> bool:
-        """The flyability check of the whole plan a call returns (section, join and rest)
-        against the obstacles it knows, the moving ones at each sample's time; recorded
-        for the call's stats.  Whether it passed, its clearance checks aside when the
-        plan is returned with a known conflict left (reported, for the next call)."""
-        call.flyability = report = check_flyable(plan, self.problem, static=static,
-                                                 moving=moving)
+        """The flyability check of the plan a call returns from ``t_now`` (s) on (what was
+        flown before is history: the moving obstacles' predictions do not reach back to
+        it): section, join and rest, against the obstacles it knows, the moving ones at
+        each sample's time; recorded for the call's stats.  Whether it passed, its
+        clearance checks aside when the plan is returned with a known conflict left
+        (reported, for the next call)."""
+        now = min(max(int(np.searchsorted(plan.t, t_now, side="right")) - 1, 0),
+                  len(plan.t) - 2)
+        ahead = Trajectory(plan.t[now:], plan.states[now:], plan.controls[now:])
+        before = plan.controls[now - 1] if now > 0 else None
+        call.flyability = report = check_flyable(ahead, self.problem, static=static,
+                                                 moving=moving, initial_control=before)
         clearance = {"static_clearance", "moving_clearance"}
         return report.passed or (conflict_left and set(report.failed) <= clearance)
 
@@ -313,7 +319,7 @@ class Replanner:
         method = ReplanMethod.LOCAL_KINODYNAMIC_PLANNING
         if isinstance(outcome, Trajectory):
             outcome = self._refined(call, outcome, t_now, moving)
-            if not self._check(call, outcome, static, moving):
+            if not self._check(call, outcome, t_now, static, moving):
                 outcome = Rejection(f"the plan to the goal is not flyable: "
                                     f"{call.flyability and call.flyability.reason}")
         if isinstance(outcome, Trajectory):
@@ -322,7 +328,7 @@ class Replanner:
                                 call.stats(resumed_from_t=float(plan.t[ls])))
         fallback, figures = self.sections.fallback(plan, t_now, len(plan.t) - 1, static,
                                                    moving)
-        self._check(call, fallback, static, moving)
+        self._check(call, fallback, t_now, static, moving)
         return ReplanResult(ReplanStatus.NO_SAFE_REPLAN, fallback, version + 1,
                             ReplanMethod.FALLBACK, (MethodAttempt(method, False, outcome.reason),),
                             call.stats(resumed_from_t=float(plan.t[ls]), fallback=figures))
