@@ -363,7 +363,7 @@ def test_a_conflict_beyond_the_repairs_of_one_call_is_reported(setting: tuple) -
 
 
 def test_a_repair_whose_join_breaks_a_flight_limit_is_not_returned(setting: tuple) -> None:
-    raw, problem, traj = setting
+    _, problem, traj = setting
     # here the third repair's every join (tracked back, approached then tracked, or the
     # rest re-flown) breaks the pitch limit: the first two repairs are returned, the
     # third conflict is left and reported, and the returned plan keeps every limit
