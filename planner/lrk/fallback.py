@@ -11,9 +11,11 @@ clearance) and, at each sample's own time, against the moving obstacles.
 
 The manoeuvre returned is the clear one that keeps farthest from every
 obstacle (its smallest distance, sampled every ``CLEARANCE_STRIDE``
-samples); when none is clear, the one whose first conflict comes latest,
-and the outcome says so (``clear`` false, with its time to conflict): the
-vehicle is never told a manoeuvre is safe that is not.
+samples), among those that keep the pitch and rate limits if any clear one
+does (``within_limits`` says whether it does); when none is clear, the one
+whose first conflict comes latest, and the outcome says so (``clear``
+false, with its time to conflict): the vehicle is never told a manoeuvre is
+safe that is not.
 """
 
 from __future__ import annotations
@@ -22,8 +24,11 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from rksp.dynamics.model import euler_rates
+from rksp.dynamics.parameters import VehicleParameters
 from rksp.dynamics.simulator import ClosedLoopSimulator
-from rksp.dynamics.state import PSI, Z
+from rksp.dynamics.state import PHI, PSI, THETA, Q, R, Z
+from rksp.planner.core.flyability import FlyabilityLimits
 from rksp.planner.core.trajectory import Trajectory
 from rksp.planner.core.validity import MovingObstacle, ValidityChecker, space_time_gaps
 from rksp.planner.lrk.update import FallbackFigures, FallbackManoeuvre
@@ -77,6 +82,17 @@ def smallest_distance(t: np.ndarray, positions: np.ndarray, checker: ValidityChe
     return round(min(distances), 3) if distances else None
 
 
+def within_limits(states: np.ndarray, p: VehicleParameters) -> bool:
+    """Whether flown ``states`` (N, 12) keep the pitch limit and the Euler pitch and yaw
+    rate limits, the rates with the flyability check's tolerance."""
+    theta_rate, psi_rate = euler_rates(states[:, PHI], states[:, THETA], states[:, Q],
+                                       states[:, R])
+    tolerance = 1.0 + FlyabilityLimits.of(p).rate_tolerance
+    return bool(np.abs(states[:, THETA]).max() <= p.pitch_cmd_max * (1.0 + 1e-4)
+                and np.abs(theta_rate).max() <= tolerance * p.pitch_rate_max
+                and np.abs(psi_rate).max() <= tolerance * p.yaw_rate_max)
+
+
 def safest_fallback(sim: ClosedLoopSimulator, root: np.ndarray, t_now: float, away: float,
                     checker: ValidityChecker, moving: Sequence[MovingObstacle]
                     ) -> tuple[Trajectory, FallbackFigures]:
@@ -92,16 +108,19 @@ def safest_fallback(sim: ClosedLoopSimulator, root: np.ndarray, t_now: float, aw
         conflict = first_conflict_index(t, roll.states[:, :3], checker, moving)
         flown.append((manoeuvre, roll, t, conflict))
     clear = [(m, roll, t) for m, roll, t, conflict in flown if conflict is None]
-    if clear:
+    # among the clear ones, those that keep the flight limits come first
+    kept = [c for c in clear if within_limits(c[1].states, sim.params)] or clear
+    if kept:
         scored = [(smallest_distance(t, roll.states[:, :3], checker, moving), m, roll)
-                  for m, roll, t in clear]
+                  for m, roll, t in kept]
         distance, manoeuvre, roll = max(
             scored, key=lambda s: np.inf if s[0] is None else s[0])
-        figures = FallbackFigures(manoeuvre, True, None, distance, len(clear), len(flown))
+        figures = FallbackFigures(manoeuvre, True, None, distance, len(clear), len(flown),
+                                  within_limits(roll.states, sim.params))
     else:
         latest = max(range(len(flown)), key=lambda i: flown[i][3] or 0)
         manoeuvre, roll, _, conflict = flown[latest]
         figures = FallbackFigures(manoeuvre, False, round(float(roll.t[conflict or 0]), 2),
-                                  None, 0, len(flown))
+                                  None, 0, len(flown), within_limits(roll.states, sim.params))
     controls = np.vstack([roll.controls, roll.controls[-1:]])
     return Trajectory(roll.t, roll.states, controls), figures

@@ -102,7 +102,8 @@ class FallbackFigures:
     """The fallback returned: which manoeuvre, whether it is clear of every obstacle over
     its whole length (in space-time), else the time to its first conflict (s); its
     smallest sampled distance to an obstacle (m, None without obstacles or when not
-    clear); how many of the candidates flown were clear."""
+    clear); how many of the candidates flown were clear; whether it keeps the pitch and
+    Euler-rate limits (with the flyability check's 5 % tolerance on the rates)."""
 
     manoeuvre: FallbackManoeuvre
     clear: bool
@@ -110,6 +111,7 @@ class FallbackFigures:
     min_clearance_m: float | None
     candidates_clear: int
     candidates: int
+    within_limits: bool = True
 
 
 @dataclass(frozen=True)

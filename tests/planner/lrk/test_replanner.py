@@ -159,6 +159,21 @@ def test_dead_end_every_method_fails_and_the_fallback_is_checked_clear(setting: 
     assert figures.manoeuvre in (FallbackManoeuvre.SLOW_AHEAD, FallbackManoeuvre.STOP)
     assert gaps.min() >= raw["clearance"]                 # independent signed distance
     assert figures.min_clearance_m is not None and figures.min_clearance_m >= raw["clearance"]
+    # it keeps the flight limits, and says so
+    assert figures.within_limits
+    fallback = result_tail_limits(problem, traj, _corridor(traj, 100.0, 18.0, 45.0))
+    assert fallback == set()          # every flight limit kept (clearance is above)
+
+
+def result_tail_limits(problem: PlanningProblem, traj: Trajectory, walls: list[dict]) -> set:
+    """The checks the fallback returned for ``walls`` fails, from the call's time on."""
+    update = ObstacleUpdate(static=tuple(parse_obstacle(w, w["id"]) for w in walls))
+    result = Replanner(problem, budget=1.0).replan(traj, 1, 100.0, update)
+    now = int(np.searchsorted(result.trajectory.t, 100.0))
+    tail = Trajectory(result.trajectory.t[now:], result.trajectory.states[now:],
+                      result.trajectory.controls[now:])
+    report = check_flyable(tail, problem, static=[], initial_control=tail.controls[0])
+    return set(report.failed)
 
 
 def test_a_fallback_that_cannot_be_clear_says_so(setting: tuple) -> None:
