@@ -29,6 +29,7 @@ from rksp.planner.core.trajectory import Trajectory
 from rksp.planner.core.validity import MovingObstacle, ValidityChecker, first_conflict
 from rksp.planner.lrk.conflict import arc_length
 from rksp.planner.lrk.fallback import safest_fallback
+from rksp.planner.lrk.joining import join_error, piece, reachable_tail, turn_away_sign
 from rksp.planner.lrk.update import FallbackFigures
 from rksp.planner.npo.follow import WaypointFollower
 from rksp.planner.rkp.motion import MotionValidator
@@ -36,16 +37,12 @@ from rksp.planner.rkp.planner import RKPlanner, RKPResult, RKPSettings, Start
 from rksp.planner.rkp.sampler import Sampler
 
 REJOIN_SPACING = 40.0    # m between the old plan's points re-flown after a section
-REJOIN_AHEAD = 60.0      # m: nearer rejoin points are dropped (two turning radii)
 EVADE_TIME = 20.0        # s of the reactive methods' evasive edge
 JOIN_TIME = 120.0        # s: longest tracking flight until back on the old plan
 JOIN_MARGIN = 10.0       # s past the longest join that a spliced plan's check covers
 APPROACH_LEGS = 4        # old-plan points flown to by line of sight, at most, before tracking back
 APPROACH_STEPS = 1200    # control steps a leg of the approach may take
 APPROACH_SEARCH = 3000   # samples of the old plan searched for the approach's end
-JOIN_POSITION = 0.05     # m: back on the old plan (with JOIN_ANGLE, JOIN_SPEED)
-JOIN_ANGLE = 0.005       # rad
-JOIN_SPEED = 0.01        # m/s, and rad/s for the rates
 LOCAL_GOAL_BIAS = 0.1    # local trees: share of samples at the local goal
 LOCAL_HINT_BIAS = 0.15   # local trees: share of samples near the detour points
 LOCAL_CONNECT = 120.0    # m: local trees' new vertices this near the goal steer to it
@@ -263,7 +260,8 @@ class SectionBuilder:
         end, the second local start SLS.  Or why there is none."""
         now = int(np.searchsorted(plan.t, t_now))
         p = self.problem.vehicle
-        reference = np.array([plan.states[now, PSI] - _away(plan, now, cp1) * p.yaw_cmd_step_max,
+        away = turn_away_sign(plan, now, cp1)
+        reference = np.array([plan.states[now, PSI] - away * p.yaw_cmd_step_max,
                               plan.states[now, 2], p.cruise_speed])
         roll = self.sim.rollout(self.root(plan, now), reference, round(EVADE_TIME / self.sim.dt))
         if self.checker(static).valid_prefix(roll.states[:, :3]) < len(roll.states):
@@ -282,41 +280,7 @@ class SectionBuilder:
         ``conflict_index``; and what was found of it."""
         now = int(np.searchsorted(plan.t, t_now))
         manoeuvre, figures = safest_fallback(self.sim, self.root(plan, now),
-                                             float(plan.t[now]), -_away(plan, now, conflict_index),
+                                             float(plan.t[now]),
+                                             -turn_away_sign(plan, now, conflict_index),
                                              self.checker(static), moving)
         return self.splice(plan, now, [manoeuvre]), figures
-
-
-def piece(states: np.ndarray, controls: np.ndarray, dt: float) -> Trajectory:
-    """A flown piece (states (n+1, 12), controls (n, 3), step ``dt`` s) as a trajectory
-    (its last control repeated)."""
-    return Trajectory(dt * np.arange(len(states)), states, np.vstack([controls, controls[-1:]]))
-
-
-def join_error(flown: np.ndarray, reference: np.ndarray) -> np.ndarray:
-    """Per sample, the largest state error relative to the join tolerances (<= 1: joined)."""
-    e = flown - reference
-    e[:, 3:6] = np.arctan2(np.sin(e[:, 3:6]), np.cos(e[:, 3:6]))
-    scale = np.array([JOIN_POSITION] * 3 + [JOIN_ANGLE] * 3 + [JOIN_SPEED] * 6)
-    return np.abs(e / scale).max(axis=1)
-
-
-def _away(plan: Trajectory, now: int, towards: int) -> float:
-    """+1 when the sample ``towards`` lies to the left of the heading at ``now``, else -1
-    (the sign of a turn away from it is then negative)."""
-    x = plan.states[now]
-    delta = plan.states[towards, :2] - x[:2]
-    return float(np.sign(np.sin(np.arctan2(delta[1], delta[0]) - x[PSI])) or 1.0)
-
-
-def reachable_tail(points: np.ndarray, state: np.ndarray,
-                   ahead: float = REJOIN_AHEAD) -> np.ndarray:
-    """Drop leading points the vehicle cannot fly to directly: nearer than ``ahead`` m
-    or more than 90 deg off its heading."""
-    for i, point in enumerate(points):
-        delta = point[:2] - state[:2]
-        off = np.arctan2(delta[1], delta[0]) - state[PSI]
-        ahead_of = abs(np.arctan2(np.sin(off), np.cos(off))) <= np.pi / 2
-        if np.linalg.norm(delta) >= ahead and ahead_of:
-            return points[i:]
-    return points[len(points):]

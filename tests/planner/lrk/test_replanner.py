@@ -16,9 +16,9 @@ from rksp.planner.core.scenario import builtin_scenario, parse_obstacle
 from rksp.planner.core.trajectory import Trajectory
 from rksp.planner.core.validity import MovingObstacle, ValidityChecker, first_conflict
 from rksp.planner.lrk.conflict import detour_points, find_conflict
+from rksp.planner.lrk.joining import join_error
 from rksp.planner.lrk.replanner import Replanner
 from rksp.planner.lrk.section_refine import refine_section
-from rksp.planner.lrk.sections import join_error
 from rksp.planner.lrk.update import (
     FallbackManoeuvre,
     MethodAttempt,
