@@ -52,6 +52,13 @@ def _clip(value: Expr, low: float | Expr, high: float | Expr) -> Expr:
     return np.minimum(np.maximum(value, low), high)
 
 
+def _lag_gains(dt: float | Expr, p: VehicleParameters) -> tuple[Expr, Expr]:
+    """The share of the way to its command a fin and the propeller cover in ``dt`` s
+    (first-order lags, exact): ``1 - exp(-dt / tau)``."""
+    exp = ca.exp if _symbolic(dt) else math.exp
+    return 1.0 - exp(-dt / p.fin_tau), 1.0 - exp(-dt / p.thrust_tau)
+
+
 def actuator_step(actual: Expr, command: Expr, dt: float | Expr,
                   p: VehicleParameters) -> Expr:
     """Actuator positions after one step ``dt`` (s).
@@ -61,9 +68,7 @@ def actuator_step(actual: Expr, command: Expr, dt: float | Expr,
     actual : [rudder (rad), elevator (rad), thrust (N)] at the start of the step.
     command : the autopilot's commands, same layout.
     """
-    exp = ca.exp if _symbolic(dt) else math.exp
-    fin_gain = 1.0 - exp(-dt / p.fin_tau)
-    thrust_gain = 1.0 - exp(-dt / p.thrust_tau)
+    fin_gain, thrust_gain = _lag_gains(dt, p)
     max_slew = p.fin_rate_max * dt
     fins = []
     for i in (0, 1):
@@ -84,11 +89,8 @@ def drive_actuators(actual: Expr, desired: Expr, dt: float | Expr,
     in one step, ``actual + (desired - actual) / (1 - exp(-dt / tau))``), and
     :func:`actuator_step` applies the lag, slew and range limits to it.  The tracker and
     the mission's plant apply their controls through this; numpy or CasADi."""
-    if _symbolic(actual, desired, dt):
-        exp = ca.exp
-        gains = ca.vertcat(1.0 - exp(-dt / p.fin_tau), 1.0 - exp(-dt / p.fin_tau),
-                           1.0 - exp(-dt / p.thrust_tau))
-    else:
-        gains = 1.0 - np.exp(-float(dt) / np.array([p.fin_tau, p.fin_tau, p.thrust_tau]))
+    fin_gain, thrust_gain = _lag_gains(dt, p)
+    gains = (ca.vertcat(fin_gain, fin_gain, thrust_gain) if _symbolic(actual, desired, dt)
+             else np.array([fin_gain, fin_gain, thrust_gain], dtype=float))
     command = actual + (desired - actual) / gains
     return actuator_step(actual, command, dt, p)

@@ -106,21 +106,21 @@ def safest_fallback(sim: ClosedLoopSimulator, root: np.ndarray, t_now: float, aw
         roll = sim.rollout(root, reference, steps)
         t = t_now + roll.t
         conflict = first_conflict_index(t, roll.states[:, :3], checker, moving)
-        flown.append((manoeuvre, roll, t, conflict))
-    clear = [(m, roll, t) for m, roll, t, conflict in flown if conflict is None]
+        flown.append((manoeuvre, roll, t, conflict, within_limits(roll.states, sim.params)))
+    clear = [c for c in flown if c[3] is None]
     # among the clear ones, those that keep the flight limits come first
-    kept = [c for c in clear if within_limits(c[1].states, sim.params)] or clear
+    kept = [c for c in clear if c[4]] or clear
     if kept:
-        scored = [(smallest_distance(t, roll.states[:, :3], checker, moving), m, roll)
-                  for m, roll, t in kept]
-        distance, manoeuvre, roll = max(
+        scored = [(smallest_distance(t, roll.states[:, :3], checker, moving), m, roll, keeps)
+                  for m, roll, t, _, keeps in kept]
+        distance, manoeuvre, roll, keeps = max(
             scored, key=lambda s: np.inf if s[0] is None else s[0])
         figures = FallbackFigures(manoeuvre, True, None, distance, len(clear), len(flown),
-                                  within_limits(roll.states, sim.params))
+                                  keeps)
     else:
         latest = max(range(len(flown)), key=lambda i: flown[i][3] or 0)
-        manoeuvre, roll, _, conflict = flown[latest]
+        manoeuvre, roll, _, conflict, keeps = flown[latest]
         figures = FallbackFigures(manoeuvre, False, round(float(roll.t[conflict or 0]), 2),
-                                  None, 0, len(flown), within_limits(roll.states, sim.params))
+                                  None, 0, len(flown), keeps)
     controls = np.vstack([roll.controls, roll.controls[-1:]])
     return Trajectory(roll.t, roll.states, controls), figures

@@ -307,8 +307,7 @@ class Replanner:
         if first_conflict(new.t[ls:], new.states[ls:, :3], moving,
                           self.problem.scenario.clearance):
             return Rejection("the spliced plan meets a moving obstacle")
-        return self.sections.unflyable(new, float(plan.t[ls]), section.duration, static,
-                                       moving) or new
+        return self.sections.unflyable(new, float(plan.t[ls]), section.duration) or new
 
     def _resume(self, plan: Trajectory, version: int, t_now: float, static: list[Obstacle],
                 moving: Sequence[MovingObstacle], call: CallRecord) -> ReplanResult:

@@ -128,10 +128,9 @@ def refine_spliced(problem: PlanningProblem, sections: SectionBuilder, spliced: 
             and not find_conflict(plan, t_now, checker, moving):
         better = Rejection("it meets a conflict the plain section avoids")
     if not isinstance(better, Rejection):
-        flaw = sections.unflyable(better, spliced.t0, refined.duration, spliced.static,
-                                  spliced.moving)
-        if flaw is not None and sections.unflyable(plan, spliced.t0, spliced.section.duration,
-                                                   spliced.static, spliced.moving) is None:
+        flaw = sections.unflyable(better, spliced.t0, refined.duration)
+        if flaw is not None and sections.unflyable(plan, spliced.t0,
+                                                   spliced.section.duration) is None:
             better = flaw
     if isinstance(better, Rejection):
         return plan, dataclasses.replace(figures, status=RefineStatus.JOIN_FAILED,

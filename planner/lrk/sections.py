@@ -127,12 +127,12 @@ class SectionBuilder:
         there is none."""
         t0 = float(base.t[ls])
         tracked = self.track_back(base, ls, section, plan, resume, static)
-        flaw = self._join_flaw(tracked, ls, t0, section.duration, static, moving)
+        flaw = self._join_flaw(tracked, ls, t0, section.duration, moving)
         if tracked is not None and flaw is None:
             return tracked[0]
         for longer, near in self.approach(section, plan, resume, static):
             via = self.track_back(base, ls, longer, plan, near, static)
-            via_flaw = self._join_flaw(via, ls, t0, longer.duration, static, moving)
+            via_flaw = self._join_flaw(via, ls, t0, longer.duration, moving)
             if via is not None and via_flaw is None:
                 return via[0]
             flaw = flaw or via_flaw
@@ -142,11 +142,10 @@ class SectionBuilder:
         if first_conflict(flown.t[ls:], flown.states[ls:, :3], moving,
                           self.problem.scenario.clearance):
             return flaw or Rejection("the spliced plan still meets a moving obstacle")
-        return self.unflyable(flown, t0, flown.duration, static, moving) or flown
+        return self.unflyable(flown, t0, flown.duration) or flown
 
     def _join_flaw(self, tracked: tuple[Trajectory, int] | None, ls: int, t0: float,
-                   duration: float, static: list[Obstacle],
-                   moving: Sequence[MovingObstacle]) -> Rejection | None:
+                   duration: float, moving: Sequence[MovingObstacle]) -> Rejection | None:
         """Why a tracked join (the plan and its join index) is not usable, or None."""
         if tracked is None:
             return Rejection("the plan cannot be tracked back onto from the section's end")
@@ -154,7 +153,7 @@ class SectionBuilder:
         if first_conflict(new.t[ls:joined + 1], new.states[ls:joined + 1, :3], moving,
                           self.problem.scenario.clearance):
             return Rejection("the way back onto the plan meets a moving obstacle")
-        return self.unflyable(new, t0, duration, static, moving)
+        return self.unflyable(new, t0, duration)
 
     def approach(self, section: Trajectory, plan: Trajectory, resume: int,
                  static: list[Obstacle]) -> Iterator[tuple[Trajectory, int]]:
@@ -167,6 +166,7 @@ class SectionBuilder:
         s = self.root(section, len(section.t) - 1)
         points = reachable_tail(self._rejoin_points(plan, resume), s)[:APPROACH_LEGS]
         longer = section
+        ahead = slice(resume, min(resume + APPROACH_SEARCH, len(plan.t)))
         for point in points:
             leg = follower.fly_leg(s, point, False, APPROACH_STEPS)
             if leg is None:
@@ -174,7 +174,6 @@ class SectionBuilder:
             leg_states, leg_controls, s = leg
             longer = self.splice(longer, len(longer.t) - 1,
                                  [piece(leg_states, leg_controls, self.sim.dt)])
-            ahead = slice(resume, min(resume + APPROACH_SEARCH, len(plan.t)))
             gaps = np.linalg.norm(plan.states[ahead, :3] - longer.states[-1, :3], axis=1)
             yield longer, resume + int(np.argmin(gaps))
 
@@ -219,8 +218,7 @@ class SectionBuilder:
         tail = Trajectory(rest.t[k:], rest.states[k:], rest.controls[k:])
         return self.splice(base, ls, [section, head, tail]), ls + len(section.t) - 1 + k
 
-    def unflyable(self, plan: Trajectory, t0: float, duration: float, static: list[Obstacle],
-                  moving: Sequence[MovingObstacle]) -> Rejection | None:
+    def unflyable(self, plan: Trajectory, t0: float, duration: float) -> Rejection | None:
         """Why the part of a spliced ``plan`` that is new is not flyable (None when it is):
         the flyability check from the sample before the section (starting at ``t0`` s and
         lasting ``duration`` s) to ``JOIN_TIME`` + ``JOIN_MARGIN`` s past its end, which
