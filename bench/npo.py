@@ -66,7 +66,7 @@ def main() -> None:
     overruns: list[float] = []
     for name in args.scenarios.split(","):
         problem = _load(name)
-        sim = ClosedLoopSimulator(problem.vehicle)
+        sim = ClosedLoopSimulator(problem.vehicle, current=problem.current)
         for seed in range(args.seeds):
             deadline = Deadline.after(args.time_budget)
             result = plan(problem, RKPSettings(seed=seed), deadline, True, sim)

@@ -45,7 +45,7 @@ def main() -> None:
           f" {'Table 2':>8} {'length m':>9} {'duration s':>10}")
     for name in args.scenarios.split(","):
         problem = _load(name)
-        sim = ClosedLoopSimulator(problem.vehicle)
+        sim = ClosedLoopSimulator(problem.vehicle, current=problem.current)
         times, vertices, lengths, durations, solved = [], [], [], [], 0
         for seed in range(args.seeds):
             result = RKPlanner(problem, RKPSettings(seed=seed), sim).solve(

@@ -19,6 +19,7 @@ import math
 import casadi as ca
 import numpy as np
 
+from rksp.dynamics.current import STILL_WATER, CurrentField, relative_velocity
 from rksp.dynamics.parameters import VehicleParameters
 from rksp.dynamics.state import Expr, U
 
@@ -34,10 +35,12 @@ def slew_limits(p: VehicleParameters, dt: float) -> tuple[float, float, float]:
     return p.fin_rate_max * dt, p.fin_rate_max * dt, thrust_rate_max(p) * dt
 
 
-def trimmed(p: VehicleParameters, x: np.ndarray) -> np.ndarray:
+def trimmed(p: VehicleParameters, x: np.ndarray,
+            current: CurrentField = STILL_WATER) -> np.ndarray:
     """The actuators a run starts with at vehicle state ``x``: fins centred (rad) and the
-    thrust (N) that balances the surge drag at its speed, within the thrust limits."""
-    u = float(x[U])
+    thrust (N) that balances the surge drag at its speed through the water in
+    ``current``, within the thrust limits."""
+    u = float(x[U]) if current.is_still else float(relative_velocity(x[None, :], current)[0, 0])
     return np.array([0.0, 0.0, float(np.clip(-p.Xuu * u * abs(u), p.thrust_min,
                                               p.thrust_max))])
 

@@ -14,6 +14,17 @@ dynamics constraint.  ``M nu_dot + C(nu) nu + D(nu) nu + g(eta) = tau``:
   (eq. 9);
 - ``g(eta)`` hydrostatics (eq. 10, Fossen's signs);
 - ``tau`` propeller and fin lift (eq. 11).
+
+In a current (:mod:`rksp.dynamics.current`) the state's velocity ``nu`` stays
+the body-frame velocity over ground, so the kinematics are unchanged; the
+forces see the velocity through the water ``nu_r = nu - nu_c``, ``nu_c =
+[J1^T v_c(eta1); 0]``, and the model is Fossen's for an irrotational current
+(his Property 10.1: ``M_RB nu_dot + C_RB(nu) nu = M_RB nu_r_dot + C_RB(nu_r)
+nu_r`` for a current constant in NED): ``M nu_r_dot + C_RB(nu_r) nu_r +
+D(nu_r) nu_r + g(eta) = tau(nu_r)``, with ``nu_dot = nu_r_dot + nu_c_dot`` and
+``nu_c_dot = -omega x nu_c + J1^T (dv_c/deta1) eta1_dot`` (the rotation of the
+body through the current, and the current's change along the path; the
+forces of the water's own acceleration in a non-uniform field are neglected).
 """
 
 from __future__ import annotations
@@ -23,6 +34,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from rksp.dynamics.current import STILL_WATER, CurrentField
 from rksp.dynamics.parameters import VehicleParameters
 from rksp.dynamics.state import NU, NX, Expr
 
@@ -141,21 +153,45 @@ def control_forces(u: Expr, controls: Expr, p: VehicleParameters) -> Expr:
     )
 
 
-def state_derivative(x: Expr, controls: Expr, p: VehicleParameters) -> Expr:
-    """``x_dot = f(x, controls)`` for the 12-state vehicle (eqs. 3-11)."""
+def current_in_body(x: Expr, current: CurrentField) -> Expr:
+    """``J1^T v_c``: the water's velocity at the vehicle (m/s), in the body frame (3)."""
+    rotation = J1(x[3], x[4], x[5])
+    return rotation.T @ current.symbolic(x[0:3])
+
+
+def water_velocity(x: Expr, current: CurrentField) -> Expr:
+    """``nu_r = nu - [J1^T v_c; 0]``: the body-frame velocity through the water (6)."""
+    if current.is_still:
+        return x[6:12]
+    return ca.vertcat(x[6:9] - current_in_body(x, current), x[9:12])
+
+
+def state_derivative(x: Expr, controls: Expr, p: VehicleParameters,
+                     current: CurrentField = STILL_WATER) -> Expr:
+    """``x_dot = f(x, controls)`` for the 12-state vehicle (eqs. 3-11) in ``current``;
+    ``x`` must be a CasADi SX symbol (the current's gradient is taken with respect to it)."""
     phi, theta, psi = x[3], x[4], x[5]
     nu = x[6:12]
-    eta1_dot = J1(phi, theta, psi) @ nu[0:3]
+    rotation = J1(phi, theta, psi)
+    eta1_dot = rotation @ nu[0:3]
     eta2_dot = J2(phi, theta) @ nu[3:6]
-    tau = (control_forces(nu[0], controls, p) + hydrodynamic_forces(nu, p)
-           - rigid_body_coriolis(nu, p) - hydrostatics(phi, theta, p))
+    nu_r = water_velocity(x, current)
+    tau = (control_forces(nu_r[0], controls, p) + hydrodynamic_forces(nu_r, p)
+           - rigid_body_coriolis(nu_r, p) - hydrostatics(phi, theta, p))
     nu_dot = ca.DM(np.linalg.inv(mass_matrix(p))) @ tau
+    if not current.is_still:
+        v_c = current.symbolic(x[0:3])
+        nu_c = rotation.T @ v_c
+        nu_c_dot = -ca.cross(nu[3:6], nu_c) + rotation.T @ ca.jacobian(v_c, x[0:3]) @ eta1_dot
+        nu_dot = nu_dot + ca.vertcat(nu_c_dot, ca.SX.zeros(3))
     return ca.vertcat(eta1_dot, eta2_dot, nu_dot)
 
 
 @lru_cache(maxsize=32)
-def auv_ode(p: VehicleParameters) -> ca.Function:
-    """The model as a CasADi SX function ``f(x[12], u[3]) -> x_dot[12]``, built once per vehicle."""
+def auv_ode(p: VehicleParameters, current: CurrentField = STILL_WATER) -> ca.Function:
+    """The model as a CasADi SX function ``f(x[12], u[3]) -> x_dot[12]``, built once per
+    vehicle and current."""
     x = ca.SX.sym("x", NX)
     u = ca.SX.sym("u", NU)
-    return ca.Function("auv_ode", [x, u], [state_derivative(x, u, p)], ["x", "u"], ["xdot"])
+    return ca.Function("auv_ode", [x, u], [state_derivative(x, u, p, current)], ["x", "u"],
+                       ["xdot"])

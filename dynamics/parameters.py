@@ -144,6 +144,8 @@ class VehicleParameters:
     pitch_rate_max: float
     yaw_rate_max: float
     cruise_speed: float
+    # energy
+    hotel_power: float
 
     @property
     def W(self) -> float:
@@ -210,6 +212,8 @@ class VehicleParameters:
         for name in ("Xudot", "Yvdot", "Zwdot", "Kpdot", "Mqdot", "Nrdot"):
             if getattr(self, name) > 0.0:
                 raise ParameterError(name, "added mass must be <= 0 (Prestero sign convention)")
+        if self.hotel_power < 0.0:
+            raise ParameterError("hotel_power", "must be >= 0")
         if self.Xuu >= 0.0:
             raise ParameterError("Xuu", "surge drag must be negative")
         if self.thrust_max <= self.thrust_min:

@@ -28,9 +28,10 @@ from rksp.dynamics.compiled import (
     compile_function,
     compile_native,
 )
+from rksp.dynamics.current import STILL_WATER, CurrentField
 from rksp.dynamics.guidance import line_of_sight
 from rksp.dynamics.integrator import rk4
-from rksp.dynamics.model import auv_ode
+from rksp.dynamics.model import auv_ode, water_velocity
 from rksp.dynamics.parameters import VehicleParameters
 from rksp.dynamics.state import NU, NX
 
@@ -71,7 +72,7 @@ class ClosedLoopSimulator:
     def __init__(self, params: VehicleParameters | None = None,
                  gains: AutopilotGains | None = None, dt: float = 0.1,
                  substeps: int = 1, compiled: bool = True,
-                 guidance: str = "autopilot") -> None:
+                 guidance: str = "autopilot", current: CurrentField = STILL_WATER) -> None:
         if dt <= 0.0:
             raise ValueError("dt must be positive")
         if guidance not in GUIDANCE_MODES:
@@ -81,10 +82,11 @@ class ClosedLoopSimulator:
         self.dt = dt
         self.substeps = substeps
         self.guidance = guidance
-        symbolic = _closed_loop_step(self.params, self.gains, dt, substeps, guidance)
+        self.current = current
+        symbolic = _closed_loop_step(self.params, self.gains, dt, substeps, guidance, current)
         self.step, self.backend = compile_function(symbolic) if compiled else (symbolic,
                                                                                 VM_BACKEND)
-        self.vehicle_step = _vehicle_step(self.params, dt, substeps)
+        self.vehicle_step = _vehicle_step(self.params, dt, substeps, current)
         self._rollouts: dict[tuple[int, int], ca.Function] = {}
         self._open_loops: dict[int, ca.Function] = {}
         self._native: dict[int, NativeFunction | None] = {}
@@ -92,10 +94,10 @@ class ClosedLoopSimulator:
 
     def initial_state(self, x: np.ndarray) -> np.ndarray:
         """Closed-loop state for vehicle state ``x``: fins centred, thrust trimmed
-        for the current surge speed, integrators empty."""
+        for its surge speed through the water, integrators empty."""
         s = np.zeros(NS)
         s[:NX] = x
-        s[NX:NX + 3] = trimmed(self.params, x)
+        s[NX:NX + 3] = trimmed(self.params, x, self.current)
         return s
 
     def _rollout_function(self, n_steps: int, batch: int) -> ca.Function:
@@ -179,22 +181,25 @@ def _reference_matrix(reference: np.ndarray, n_steps: int) -> np.ndarray:
 
 @lru_cache(maxsize=16)
 def _closed_loop_step(p: VehicleParameters, gains: AutopilotGains, dt: float,
-                      substeps: int, guidance: str) -> ca.Function:
+                      substeps: int, guidance: str, current: CurrentField) -> ca.Function:
     s = ca.SX.sym("s", NS)
     reference = ca.SX.sym("reference", 3)
     x, actual, integrators = s[:NX], s[NX:NX + NU], s[NX + NU:]
     commanded = line_of_sight(x, reference, p) if guidance == "los" else reference
-    command, integrators_next = autopilot(x, integrators, commanded, dt, p, gains)
+    # the autopilot's speed loop and sway/heave damping act on the motion through the water
+    sensed = ca.vertcat(x[:6], water_velocity(x, current))
+    command, integrators_next = autopilot(sensed, integrators, commanded, dt, p, gains)
     applied = actuator_step(actual, command, dt, p)
-    x_next = rk4(auv_ode(p), x, applied, dt, substeps)
+    x_next = rk4(auv_ode(p, current), x, applied, dt, substeps)
     return ca.Function(f"closed_loop_step_{guidance}", [s, reference],
                        [ca.vertcat(x_next, applied, integrators_next), applied],
                        ["s", "reference"], ["s_next", "applied"])
 
 
 @lru_cache(maxsize=16)
-def _vehicle_step(p: VehicleParameters, dt: float, substeps: int) -> ca.Function:
+def _vehicle_step(p: VehicleParameters, dt: float, substeps: int,
+                  current: CurrentField) -> ca.Function:
     x = ca.SX.sym("x", NX)
     u = ca.SX.sym("u", NU)
-    return ca.Function("vehicle_step", [x, u], [rk4(auv_ode(p), x, u, dt, substeps)],
+    return ca.Function("vehicle_step", [x, u], [rk4(auv_ode(p, current), x, u, dt, substeps)],
                        ["x", "u"], ["x_next"])

@@ -27,6 +27,7 @@ import numpy as np
 
 from rksp.dynamics.actuators import drive_actuators
 from rksp.dynamics.compiled import NativeFunction, compile_native
+from rksp.dynamics.current import STILL_WATER, CurrentField
 from rksp.dynamics.integrator import rk4
 from rksp.dynamics.model import auv_ode
 from rksp.dynamics.parameters import VehicleParameters
@@ -40,17 +41,19 @@ R_DIAG = (200.0, 200.0, 0.01)
 
 
 @lru_cache(maxsize=8)
-def _fine_step(p: VehicleParameters) -> tuple[ca.Function, NativeFunction | None]:
+def _fine_step(p: VehicleParameters, current: CurrentField
+               ) -> tuple[ca.Function, NativeFunction | None]:
     x, u, h = ca.SX.sym("x", NX), ca.SX.sym("u", NU), ca.SX.sym("h")
-    f = ca.Function("fine_step", [x, u, h], [rk4(auv_ode(p), x, u, h, FINE_SUBSTEPS)])
+    f = ca.Function("fine_step", [x, u, h], [rk4(auv_ode(p, current), x, u, h, FINE_SUBSTEPS)])
     return f, compile_native(f)
 
 
 class FineStepper:
-    """``x_next = RK4(f, x, u, h)`` with ``FINE_SUBSTEPS`` sub-steps, compiled when possible."""
+    """``x_next = RK4(f, x, u, h)`` with ``FINE_SUBSTEPS`` sub-steps in ``current``,
+    compiled when possible."""
 
-    def __init__(self, p: VehicleParameters) -> None:
-        self._symbolic, self._native = _fine_step(p)
+    def __init__(self, p: VehicleParameters, current: CurrentField = STILL_WATER) -> None:
+        self._symbolic, self._native = _fine_step(p, current)
 
     def __call__(self, x: np.ndarray, u: np.ndarray, h: float) -> np.ndarray:
         if self._native is not None:
@@ -60,7 +63,8 @@ class FineStepper:
 
 @lru_cache(maxsize=8)
 def lqr_gain(p: VehicleParameters, h: float) -> np.ndarray:
-    """Discrete LQR gain K (3 x 12) at straight, level cruise for step ``h`` (s)."""
+    """Discrete LQR gain K (3 x 12) at straight, level cruise for step ``h`` (s), in still
+    water (a current moves the operating point, barely the error dynamics)."""
     x, u = ca.SX.sym("x", NX), ca.SX.sym("u", NU)
     step = rk4(auv_ode(p), x, u, h, FINE_SUBSTEPS)
     jac = ca.Function("cruise_linearisation", [x, u], [ca.jacobian(step, x), ca.jacobian(step, u)])
@@ -112,15 +116,17 @@ def tracked_control(p: VehicleParameters, gain: np.ndarray, x: np.ndarray,
 
 
 def track(p: VehicleParameters, nodes: np.ndarray, actuators: np.ndarray, T: float,
-          u_start: np.ndarray, max_fine_step: float = 0.1) -> TrackedFlight:
+          u_start: np.ndarray, max_fine_step: float = 0.1,
+          current: CurrentField = STILL_WATER) -> TrackedFlight:
     """Fly the OCP solution (nodes (N+1, 12), actuators at the nodes (N+1, 3), ramped
-    linearly between them, final time T) with feed-forward plus LQR feedback; see the
-    module docstring.  A fine step's feed-forward is the ramp at its middle."""
+    linearly between them, final time T) in ``current`` with feed-forward plus LQR
+    feedback; see the module docstring.  A fine step's feed-forward is the ramp at its
+    middle."""
     n = len(nodes) - 1
     h = T / n
     m = max(1, math.ceil(h / max_fine_step - 1e-9))
     step = h / m
-    stepper = FineStepper(p)
+    stepper = FineStepper(p, current)
     gain = lqr_gain(p, round(step, 6))
     fraction = (np.arange(m) + 0.5) / m
     ramp = (actuators[:-1, None, :] + fraction[None, :, None]
@@ -150,7 +156,8 @@ TRACK_CHUNK = 100
 
 
 @lru_cache(maxsize=8)
-def _tracking_rollout(p: VehicleParameters) -> tuple[ca.Function, NativeFunction | None]:
+def _tracking_rollout(p: VehicleParameters, current: CurrentField
+                      ) -> tuple[ca.Function, NativeFunction | None]:
     """``TRACK_CHUNK`` steps of feed-forward plus LQR tracking, as one function of
     ``([x; u_prev] (15), [u_ff; x_ref; h; h_slew; vec(K)] (53 x n))`` giving
     ``[x_next; u_applied]`` (15 x n); the step ``h`` (s), the step ``h_slew`` (s) the
@@ -163,7 +170,7 @@ def _tracking_rollout(p: VehicleParameters) -> tuple[ca.Function, NativeFunction
     rotated = ca.vertcat(c * e[0] + s * e[1], -s * e[0] + c * e[1], e[2:PSI],
                          ca.atan2(ca.sin(e[PSI]), ca.cos(e[PSI])), e[PSI + 1:])
     u = drive_actuators(previous, feed_forward - gain @ rotated, h_slew, p)
-    x_next = rk4(auv_ode(p), x, u, h, FINE_SUBSTEPS)
+    x_next = rk4(auv_ode(p, current), x, u, h, FINE_SUBSTEPS)
     per_step = ca.vertcat(feed_forward, ref, h, h_slew, gain.reshape((-1, 1)))
     step = ca.Function("track_step", [ca.vertcat(x, previous), per_step],
                        [ca.vertcat(x_next, u)])
@@ -173,13 +180,15 @@ def _tracking_rollout(p: VehicleParameters) -> tuple[ca.Function, NativeFunction
 
 def track_reference(p: VehicleParameters, x0: np.ndarray, u_prev: np.ndarray,
                     t: np.ndarray, states: np.ndarray, controls: np.ndarray,
-                    previous_step: float = np.inf) -> tuple[np.ndarray, np.ndarray]:
+                    previous_step: float = np.inf, current: CurrentField = STILL_WATER
+                    ) -> tuple[np.ndarray, np.ndarray]:
     """Fly a reference (sample times ``t`` (N,) s, ``states`` (N, 12), ``controls`` (N, 3)
     held over each step) from ``x0`` with the LQR tracker (gain of the step rounded to
     0.01 s), the actuators at ``u_prev``, held for ``previous_step`` s, before the first
     step: flown states (N, 12), applied controls (N-1, 3).  A change of control is held
-    to the slew limits over the shorter of the steps either side of it."""
-    symbolic, native = _tracking_rollout(p)
+    to the slew limits over the shorter of the steps either side of it; the vehicle
+    flies in ``current``."""
+    symbolic, native = _tracking_rollout(p, current)
     steps = np.diff(t)
     n = len(steps)
     rounded, which = np.unique(np.round(steps, 2), return_inverse=True)
@@ -201,8 +210,8 @@ def track_reference(p: VehicleParameters, x0: np.ndarray, u_prev: np.ndarray,
     return np.vstack([x0[None, :], flown[:, :NX]]), flown[:, NX:]
 
 
-def warm_up_tracker(p: VehicleParameters, h: float) -> None:
-    """Compile (or load) the tracker and compute the gain of step ``h`` (s) ahead of the
-    first time-critical call."""
-    _tracking_rollout(p)
+def warm_up_tracker(p: VehicleParameters, h: float, current: CurrentField = STILL_WATER) -> None:
+    """Compile (or load) the tracker in ``current`` and compute the gain of step ``h`` (s)
+    ahead of the first time-critical call."""
+    _tracking_rollout(p, current)
     lqr_gain(p, round(h, 2))

@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from rksp.dynamics.actuators import trimmed
+from rksp.dynamics.current import CurrentField, relative_velocity
 from rksp.dynamics.parameters import VehicleParameters
 from rksp.dynamics.tracking import FineStepper, lqr_gain, tracked_control
 from rksp.mission.interface import PlannerInterface
@@ -104,7 +105,9 @@ class MissionStats:
 class MissionResult:
     """The executed flight (times (N,) s, states (N, 12), applied controls (N-1, 3)), the
     re-plan log and the figures; for plots, the initial plan's positions and each
-    re-planned section's; when the sonar first saw each moving obstacle (s, by id)."""
+    re-planned section's; when the sonar first saw each moving obstacle (s, by id); the
+    body-frame velocity through the water (N, 3) m/s where a current flows (None in
+    still water)."""
 
     status: MissionStatus
     t: np.ndarray
@@ -115,6 +118,7 @@ class MissionResult:
     initial: np.ndarray | None = field(default=None, metadata={"json": False})
     sections: tuple[np.ndarray, ...] = field(default=(), metadata={"json": False})
     first_seen: dict[str, float] = field(default_factory=dict)
+    velocity_water: np.ndarray | None = field(default=None, metadata={"json": False})
 
     def to_json(self) -> dict[str, Any]:
         """``{"status", "executed", "replans", "stats"}``; ``executed`` in the shared
@@ -123,7 +127,8 @@ class MissionResult:
         if len(self.t):
             controls = (np.vstack([self.controls, self.controls[-1:]]) if len(self.controls)
                         else np.zeros((len(self.t), 3)))
-            executed = Trajectory(self.t, self.states, controls).to_samples()
+            executed = Trajectory(self.t, self.states, controls,
+                                  self.velocity_water).to_samples()
         return {"status": self.status.value, "executed": executed,
                 "replans": json_value(self.replans), "stats": json_value(self.stats)}
 
@@ -134,14 +139,15 @@ class _Plant:
     fin and thrust slew from the control it applied before, trimmed at the start).
 
     The controller (gain and actuator limits) is ``controller``'s, the planner's model;
-    the motion is ``plant``'s (the same vehicle, or one with other drag).
+    the motion is ``plant``'s (the same vehicle, or one with other drag), in the
+    scenario's current (the planner flies the same one).
     """
 
     def __init__(self, controller: VehicleParameters, plant: VehicleParameters,
-                 x0: np.ndarray) -> None:
+                 x0: np.ndarray, current: CurrentField) -> None:
         self.controller = controller
-        self.stepper = FineStepper(plant)
-        self.previous = trimmed(plant, x0)
+        self.stepper = FineStepper(plant, current)
+        self.previous = trimmed(plant, x0, current)
         self.last_step = np.inf
 
     def fly(self, x: np.ndarray, feed_forward: np.ndarray, reference: np.ndarray,
@@ -233,7 +239,7 @@ def fly_mission(problem: PlanningProblem, planner: PlannerInterface, seed: int =
     trajectory, version = initial.trajectory, initial.version
     goal = problem.goal
     x, t, next_ping = trajectory.states[0].copy(), 0.0, 0.0
-    plant = _Plant(problem.vehicle, vehicle, x)
+    plant = _Plant(problem.vehicle, vehicle, x, problem.current)
     executed, times, applied = [x.copy()], [0.0], []
     replans: list[ReplanRecord] = []
     sections: list[np.ndarray] = []
@@ -296,4 +302,6 @@ def fly_mission(problem: PlanningProblem, planner: PlannerInterface, seed: int =
                          round(max(0.0, times[-1] - float(trajectory.t[-1])), 3))
     return MissionResult(status, np.asarray(times), states, controls,
                          tuple(replans), stats, initial.trajectory.states[:, :3].copy(),
-                         tuple(sections), dict(world.first_seen))
+                         tuple(sections), dict(world.first_seen),
+                         None if problem.current.is_still
+                         else relative_velocity(states, problem.current))

@@ -20,7 +20,9 @@ import numpy as np
 from rksp.dynamics.simulator import NX, ClosedLoopSimulator
 from rksp.dynamics.state import PSI
 from rksp.planner.core.deadline import Deadline
+from rksp.planner.core.energy import energy_figures, in_water
 from rksp.planner.core.flyability import FlyabilityReport, check_flyable
+from rksp.planner.core.objective import Objective
 from rksp.planner.core.outcome import PlanStatus, RefineStatus
 from rksp.planner.core.problem import PlanningProblem
 from rksp.planner.core.trajectory import PathFigures, Trajectory, Waypoints, json_value
@@ -46,7 +48,9 @@ class PlanStats:
     """Figures of a planning call, the same fields however it ended (None where a stage
     did not run): RKP's, the pruning's and the refinement's own; the figures of the RKP,
     pruned and refined paths; the timings; and those of the plan returned, with the
-    flyability check of its every sample (:mod:`rksp.planner.core.flyability`)."""
+    flyability check of its every sample (:mod:`rksp.planner.core.flyability`), the
+    objective, and the returned plan's energy, speed and arrival figures
+    (:mod:`rksp.planner.core.energy`; ``arrives_by_deadline`` None without a deadline)."""
 
     rkp: RKPStats
     pruning: PruneStats | None
@@ -59,6 +63,14 @@ class PlanStats:
     duration_s: float | None
     waypoints: int | None
     flyability: FlyabilityReport | None
+    objective: Objective
+    energy_j: float | None
+    propulsive_energy_j: float | None
+    hotel_energy_j: float | None
+    mean_speed_mps: float | None
+    mean_water_speed_mps: float | None
+    eta_s: float | None
+    arrives_by_deadline: bool | None
 
 
 @dataclass(frozen=True)
@@ -89,10 +101,26 @@ class PlanResult:
         }
 
 
-def _figures(trajectory: Trajectory | None, waypoints: Waypoints | None) -> PathFigures | None:
+def _figures(problem: PlanningProblem, trajectory: Trajectory | None,
+             waypoints: Waypoints | None) -> PathFigures | None:
     if trajectory is None:
         return None
-    return PathFigures.of(trajectory, None if waypoints is None else len(waypoints.positions))
+    figures = PathFigures.of(trajectory, None if waypoints is None else len(waypoints.positions))
+    energy = energy_figures(trajectory, problem.vehicle.hotel_power, problem.current)
+    return dataclasses.replace(figures, energy_j=energy.energy_j,
+                               mean_speed_mps=energy.mean_speed_mps)
+
+
+def _energy_stats(problem: PlanningProblem, trajectory: Trajectory | None) -> dict[str, Any]:
+    """The plan's energy, speed and arrival fields of :class:`PlanStats` (None without one)."""
+    names = ("energy_j", "propulsive_energy_j", "hotel_energy_j", "mean_speed_mps",
+             "mean_water_speed_mps", "eta_s")
+    if trajectory is None:
+        return dict.fromkeys((*names, "arrives_by_deadline"))
+    energy = energy_figures(trajectory, problem.vehicle.hotel_power, problem.current)
+    deadline = problem.objective.arrive_by_s
+    return {**{name: getattr(energy, name) for name in names},
+            "arrives_by_deadline": None if deadline is None else energy.eta_s <= deadline}
 
 
 def _as_plan(path: PrunedPath, dt: float) -> tuple[Trajectory, Waypoints]:
@@ -115,11 +143,13 @@ def _result(problem: PlanningProblem, rkp: RKPResult, started: float, refinement
         trajectory, waypoints, pruning = pruned
     trajectory, waypoints, refinement, report = _flyable_choice(problem, trajectory, waypoints,
                                                                 refinement)
+    if trajectory is not None:
+        trajectory = in_water(trajectory, problem.current)
     stats = PlanStats(
         rkp=rkp.stats, pruning=pruning, refinement=refinement.stats,
-        rkp_path=_figures(rkp.trajectory, rkp.waypoints),
-        pruned=None if pruned is None else _figures(pruned[0], pruned[1]),
-        refined=_figures(refinement.trajectory, None),
+        rkp_path=_figures(problem, rkp.trajectory, rkp.waypoints),
+        pruned=None if pruned is None else _figures(problem, pruned[0], pruned[1]),
+        refined=_figures(problem, refinement.trajectory, None),
         timings=PlanTimings(rkp.stats.planning_time_s,
                             None if pruning is None else pruning.time_s,
                             refinement.stats.build_s, refinement.stats.solve_s,
@@ -127,7 +157,7 @@ def _result(problem: PlanningProblem, rkp: RKPResult, started: float, refinement
         path_length_m=None if trajectory is None else round(trajectory.length, 3),
         duration_s=None if trajectory is None else round(trajectory.duration, 3),
         waypoints=None if waypoints is None else len(waypoints.positions),
-        flyability=report)
+        flyability=report, objective=problem.objective, **_energy_stats(problem, trajectory))
     return PlanResult(rkp.status, refinement.status, rkp.message, trajectory, waypoints,
                       stats, rkp.tree_edges)
 
@@ -184,7 +214,7 @@ def plan(problem: PlanningProblem, settings: RKPSettings, deadline: Deadline,
     (``NOT_REQUESTED``), and an unrefined plan is the pruned path.
     """
     started = time.perf_counter()
-    sim = sim or ClosedLoopSimulator(problem.vehicle)
+    sim = sim or ClosedLoopSimulator(problem.vehicle, current=problem.current)
     rkp = RKPlanner(problem, settings, sim).solve(deadline)
     if not rkp.status.is_success or rkp.trajectory is None or rkp.waypoints is None:
         return _result(problem, rkp, started, _unrefined(

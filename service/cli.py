@@ -4,11 +4,12 @@
   built-in vehicle, then a plan (RKP + NPO) of the built-in ``open-water``
   scenario, written to ``rksp-demo-plan.json`` and ``rksp-demo-plan.png``.
 - ``rksp plan SCENARIO.json [--seed N] [--time-budget S] [--no-refine]
+  [--objective cruise|min_time|min_energy] [--speed M_S] [--arrive-by S]
   [-o plan.json] [--plot plan.png]``: plan with RKP and refine with NPO;
   exit 0 on EXACT, 1 when the goal was not reached, 2 on invalid input.
 - ``rksp simulate SCENARIO.json [--seed N] [--replan-budget S] [--no-refine]
-  [-o run.json] [--plot run.png]``: fly the mission with sensing and LRK
-  re-planning; exit 0 when the goal is reached.
+  [--objective ...] [--speed M_S] [-o run.json] [--plot run.png]``: fly the
+  mission with sensing and LRK re-planning; exit 0 when the goal is reached.
 
 Each sub-command is a thin wrapper over a library call.
 """
@@ -27,10 +28,11 @@ from rksp.mission.flight import MissionStatus, ReplanRecord, fly_mission
 from rksp.mission.interface import InProcessPlanner
 from rksp.planner.core.deadline import Deadline
 from rksp.planner.core.flyability import FlyabilityReport
-from rksp.planner.core.outcome import PlanStatus, ReplanStatus
+from rksp.planner.core.objective import ObjectiveKind, parse_objective
+from rksp.planner.core.outcome import PlanStatus, Rejection, ReplanStatus
 from rksp.planner.core.problem import PlanningProblem, build_problem
 from rksp.planner.core.scenario import builtin_names, builtin_scenario
-from rksp.planner.pipeline import PlanResult, plan
+from rksp.planner.pipeline import PlanResult, PlanStats, plan
 from rksp.planner.rkp.planner import RKPSettings
 from rksp.service.demo import run_demo
 
@@ -51,6 +53,7 @@ def _demo(args: argparse.Namespace) -> int:
         return EXIT_OK
     print(f"planning {args.scenario} (seed 0, RKP + NPO):")
     plan_args = argparse.Namespace(scenario=args.scenario, seed=0, time_budget=30.0,
+                                   objective=None, speed=None, arrive_by=None,
                                    max_iterations=50_000, no_refine=False, refine_budget=None,
                                    output=Path("rksp-demo-plan.json"),
                                    plot=Path("rksp-demo-plan.png"))
@@ -85,8 +88,16 @@ def _write(payload: dict[str, Any], output: Path | None) -> None:
         output.write_text(json.dumps(payload), encoding="utf-8")
 
 
+def _problem(args: argparse.Namespace) -> PlanningProblem | Rejection:
+    """The scenario of ``args`` with its objective options, validated."""
+    objective = parse_objective(args.objective, args.speed, args.arrive_by)
+    if isinstance(objective, Rejection):
+        return objective
+    return build_problem(_read_scenario(args.scenario), objective)
+
+
 def _plan(args: argparse.Namespace) -> int:
-    problem = build_problem(_read_scenario(args.scenario))
+    problem = _problem(args)
     if not isinstance(problem, PlanningProblem):
         status = problem.status or PlanStatus.INVALID_PROBLEM
         _write({"status": status.value, "message": problem.message,
@@ -122,9 +133,23 @@ def _plan_lines(result: PlanResult) -> list[str]:
     else:
         lines.append(f"not refined: {refinement.status.value}"
                      + (f" ({refinement.reason})" if refinement.reason else ""))
+    if stats.energy_j is not None:
+        lines.append(_energy_line(stats))
     if stats.flyability is not None:
         lines.append(_flyability_line(stats.flyability))
     return lines
+
+
+def _energy_line(stats: PlanStats) -> str:
+    """``cruise: energy 14540 J (5759 propulsive + 8782 hotel), mean speed 1.56 m/s ...``."""
+    line = (f"{stats.objective.kind.value}: energy {stats.energy_j:.0f} J"
+            f" ({stats.propulsive_energy_j:.0f} propulsive + {stats.hotel_energy_j:.0f} hotel),"
+            f" mean speed {stats.mean_speed_mps:.3f} m/s over ground"
+            f" ({stats.mean_water_speed_mps:.3f} through the water), ETA {stats.eta_s:.1f} s")
+    if stats.arrives_by_deadline is not None:
+        line += (f", {'meets' if stats.arrives_by_deadline else 'MISSES'} the deadline"
+                 f" {stats.objective.arrive_by_s:g} s")
+    return line
 
 
 def _flyability_line(report: FlyabilityReport) -> str:
@@ -134,7 +159,7 @@ def _flyability_line(report: FlyabilityReport) -> str:
 
 
 def _simulate(args: argparse.Namespace) -> int:
-    problem = build_problem(_read_scenario(args.scenario))
+    problem = _problem(args)
     if not isinstance(problem, PlanningProblem):
         return _fail(f"{problem.status}: {problem.message}")
     planner = InProcessPlanner(problem, replan_budget=args.replan_budget,
@@ -181,6 +206,14 @@ def _scenario_arguments(command: argparse.ArgumentParser, output: str) -> None:
     command.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     command.add_argument("-o", "--output", type=Path, help=f"write the {output} JSON here")
     command.add_argument("--plot", type=Path, help="write a PNG plot here")
+    command.add_argument("--objective", choices=[k.value for k in ObjectiveKind],
+                         default=None, help="what the plan optimises (default cruise: the"
+                         " shortest flyable path at --speed)")
+    command.add_argument("--speed", type=float, default=None,
+                         help="m/s through the water: the cruise speed (cruise), the cap"
+                         " (min_time); default the vehicle's cruise speed (1.54)")
+    command.add_argument("--arrive-by", type=float, default=None,
+                         help="s, latest arrival of a min_energy plan")
 
 
 def build_parser() -> argparse.ArgumentParser:

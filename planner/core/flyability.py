@@ -52,6 +52,7 @@ import numpy as np
 
 from rksp.dynamics.actuators import thrust_rate_max, trimmed
 from rksp.dynamics.compiled import compile_function
+from rksp.dynamics.current import CurrentField
 from rksp.dynamics.integrator import rk4
 from rksp.dynamics.model import auv_ode, euler_rates
 from rksp.dynamics.parameters import VehicleParameters
@@ -194,14 +195,17 @@ def _check(name: str, unit: str, values: np.ndarray, limit: float, comparison: s
 
 
 @lru_cache(maxsize=8)
-def _replay_step(vehicle: VehicleParameters) -> ca.Function:
-    """``x_next = RK4(f, x, u, h)`` in two sub-steps, compiled to C when possible."""
+def _replay_step(vehicle: VehicleParameters, current: CurrentField) -> ca.Function:
+    """``x_next = RK4(f, x, u, h)`` in two sub-steps in ``current``, compiled to C when
+    possible."""
     x, u, h = ca.SX.sym("x", NX), ca.SX.sym("u", NU), ca.SX.sym("h")
-    step = ca.Function("flyability_replay", [x, u, h], [rk4(auv_ode(vehicle), x, u, h, 2)])
+    step = ca.Function("flyability_replay", [x, u, h],
+                       [rk4(auv_ode(vehicle, current), x, u, h, 2)])
     return compile_function(step)[0]
 
 
-def _replay(vehicle: VehicleParameters, trajectory: Trajectory) -> np.ndarray:
+def _replay(vehicle: VehicleParameters, current: CurrentField,
+            trajectory: Trajectory) -> np.ndarray:
     """States (N-1, 12) reached from each sample's state under its held control over
     its step: one mapped call per ``REPLAY_STEP`` of the longest step."""
     dt = np.diff(trajectory.t)
@@ -210,15 +214,16 @@ def _replay(vehicle: VehicleParameters, trajectory: Trajectory) -> np.ndarray:
         return np.empty((0, NX))
     longest = float(np.abs(dt[np.isfinite(dt)]).max(initial=0.0))
     pieces = min(MAX_PIECES, max(1, math.ceil(longest / REPLAY_STEP - 1e-6)))
-    mapped = _replay_step(vehicle).map(dt.size)
+    mapped = _replay_step(vehicle, current).map(dt.size)
     for _ in range(pieces):
         x = np.asarray(mapped(x, trajectory.controls[:-1].T, dt[None, :] / pieces))
     return x.T
 
 
-def _dynamics(vehicle: VehicleParameters, trajectory: Trajectory, limits: FlyabilityLimits
+def _dynamics(vehicle: VehicleParameters, current: CurrentField, trajectory: Trajectory,
+              limits: FlyabilityLimits
               ) -> list[Check]:
-    defect = _replay(vehicle, trajectory) - trajectory.states[1:]
+    defect = _replay(vehicle, current, trajectory) - trajectory.states[1:]
     defect[:, ATTITUDE] = np.angle(np.exp(1j * defect[:, ATTITUDE]))
     groups = (("position", POSITION, "m", 1.0, limits.position_tolerance_m),
               ("attitude", ATTITUDE, "deg", DEG, limits.attitude_tolerance_rad),
@@ -345,10 +350,10 @@ def check_flyable(trajectory: Trajectory, problem: PlanningProblem, *,
         raise ValueError(f"need t (N,), states (N, {NX}), controls (N, {NU}), N >= 1: {shapes}")
     limits = limits or FlyabilityLimits.of(problem.vehicle)
     if initial_control is None:
-        initial_control = trimmed(problem.vehicle, trajectory.states[0])
+        initial_control = trimmed(problem.vehicle, trajectory.states[0], problem.current)
     checks = (*_geometry(trajectory, problem, static, moving, growth),
               *_motion(trajectory, limits),
               *_actuators(trajectory, limits, np.asarray(initial_control, dtype=float)),
-              *_dynamics(problem.vehicle, trajectory, limits))
+              *_dynamics(problem.vehicle, problem.current, trajectory, limits))
     failures = [c.summary for c in checks if not c.passed]
     return FlyabilityReport(not failures, "; ".join(f for f in failures if f) or None, checks)

@@ -8,20 +8,27 @@ plan must end in (OMPL's goal region), optionally with a heading.
 Beyond the format's ranges, a problem needs a start speed the vehicle can
 fly (at most its steady speed at full thrust) and a start and a goal at least
 :data:`BOUNDS_MARGIN` inside the bounds (0.5 m horizontally, 2 m in depth), where
-every stage can work.
+every stage can work.  In a current, the goal must not be out of the vehicle's
+reach against it (:mod:`rksp.planner.core.reachability`, a conservative check:
+``INVALID_GOAL`` on field ``current`` at once, rather than a search that
+spends its whole budget).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from rksp.dynamics.current import CurrentField, relative_velocity
 from rksp.dynamics.parameters import ParameterError, VehicleParameters
-from rksp.dynamics.state import NX, PSI, THETA, U
+from rksp.dynamics.state import NX, PSI, THETA, VELOCITY, U
+from rksp.planner.core.objective import Objective, ObjectiveKind, objective_problem
 from rksp.planner.core.outcome import PlanStatus, Rejection
+from rksp.planner.core.reachability import goal_reachable
 from rksp.planner.core.scenario import Scenario, ScenarioError, parse_scenario
 from rksp.planner.core.validity import ValidityChecker
 
@@ -67,12 +74,20 @@ class Goal:
 
 @dataclass(frozen=True)
 class PlanningProblem:
-    """A validated problem: scenario, vehicle, start state, and its validity checker."""
+    """A validated problem: scenario, vehicle, start state, its validity checker, and the
+    objective.  The vehicle's ``cruise_speed`` is the objective's planning speed (m/s
+    through the water), the speed every stage flies."""
 
     scenario: Scenario
     vehicle: VehicleParameters
     start_state: np.ndarray
     checker: ValidityChecker
+    objective: Objective = field(default_factory=Objective)
+
+    @property
+    def current(self) -> CurrentField:
+        """The water's motion (the scenario's ``current``; still water without one)."""
+        return self.scenario.current
 
     @property
     def goal(self) -> Goal:
@@ -81,9 +96,13 @@ class PlanningProblem:
 
 
 def _start_state(scenario: Scenario) -> np.ndarray:
+    """The start: its position and attitude, surging at the start speed through the water
+    (the velocity over ground adds the current there, in the body frame)."""
     x = np.zeros(NX)
     x[0:3] = scenario.start_position
-    x[THETA], x[PSI], x[U] = scenario.start_pitch, scenario.start_yaw, scenario.start_speed
+    x[THETA], x[PSI] = scenario.start_pitch, scenario.start_yaw
+    x[VELOCITY] = -relative_velocity(x[None, :], scenario.current)[0]
+    x[U] += scenario.start_speed
     return x
 
 
@@ -120,10 +139,27 @@ def _point_problem(point: np.ndarray, checker: ValidityChecker) -> str | None:
     return None
 
 
-def build_problem(raw: Mapping[str, Any] | Scenario) -> PlanningProblem | Rejection:
-    """Validate a scenario (decoded JSON or parsed) and build the problem, or say which
-    field is wrong and why (status ``INVALID_PROBLEM``, ``INVALID_START`` or
-    ``INVALID_GOAL``)."""
+def _current_problem(scenario: Scenario, vehicle: VehicleParameters,
+                     objective: Objective) -> str | None:
+    """Why the current keeps the vehicle from the goal, or None: the conservative check
+    of :mod:`rksp.planner.core.reachability` at the speed through the water the objective
+    may use (a cruise plan its cruise speed, the others the top speed or the cap)."""
+    speed = vehicle.max_speed
+    if objective.kind is ObjectiveKind.CRUISE:
+        speed = objective.planning_speed(vehicle)
+    elif objective.kind is ObjectiveKind.MIN_TIME and objective.speed is not None:
+        speed = objective.speed
+    reachable, reason = goal_reachable(scenario.current, scenario.start_position,
+                                       scenario.goal_position, scenario.bounds_min,
+                                       scenario.bounds_max, speed)
+    return None if reachable else reason
+
+
+def build_problem(raw: Mapping[str, Any] | Scenario,
+                  objective: Objective | None = None) -> PlanningProblem | Rejection:
+    """Validate a scenario (decoded JSON or parsed) and an objective (default: cruise at
+    the vehicle's cruise speed) and build the problem, or say which field is wrong and
+    why (status ``INVALID_PROBLEM``, ``INVALID_START`` or ``INVALID_GOAL``)."""
     try:
         scenario = raw if isinstance(raw, Scenario) else parse_scenario(raw)
     except ScenarioError as err:
@@ -132,9 +168,13 @@ def build_problem(raw: Mapping[str, Any] | Scenario) -> PlanningProblem | Reject
         vehicle = VehicleParameters.default().with_overrides(scenario.vehicle)
     except ParameterError as err:
         return Rejection(err.reason, PlanStatus.INVALID_PROBLEM, f"vehicle.{err.field}")
-    rejection = _start_motion_problem(scenario, vehicle)
+    objective = objective or Objective()
+    distance = float(np.linalg.norm(scenario.goal_position - scenario.start_position))
+    rejection = (_start_motion_problem(scenario, vehicle)
+                 or objective_problem(objective, vehicle, distance))
     if rejection:
         return rejection
+    vehicle = dataclasses.replace(vehicle, cruise_speed=objective.planning_speed(vehicle))
     checker = ValidityChecker(scenario.obstacles, scenario.clearance, scenario.bounds_min,
                               scenario.bounds_max)
     reason = _point_problem(scenario.start_position, checker)
@@ -143,4 +183,7 @@ def build_problem(raw: Mapping[str, Any] | Scenario) -> PlanningProblem | Reject
     reason = _point_problem(scenario.goal_position, checker)
     if reason:
         return Rejection(reason, PlanStatus.INVALID_GOAL, "goal.position")
-    return PlanningProblem(scenario, vehicle, _start_state(scenario), checker)
+    reason = _current_problem(scenario, vehicle, objective)
+    if reason:
+        return Rejection(reason, PlanStatus.INVALID_GOAL, "current")
+    return PlanningProblem(scenario, vehicle, _start_state(scenario), checker, objective)

@@ -9,7 +9,7 @@ CasADi or the compiled simulator far from overflow: obstacle centres at
 1e200 m crash FCL's broad phase (SIGSEGV), taking the process with it.
 Geometric validity (start inside bounds, clear of obstacles, reachable
 speed) is the planning problem's job, reported as a status, not an
-exception.
+exception.  The optional ``current`` is parsed by ``current_format``.
 """
 
 from __future__ import annotations
@@ -22,6 +22,8 @@ from importlib import resources
 from typing import Any
 
 import numpy as np
+
+from rksp.dynamics.current import STILL_WATER, CurrentField
 
 OBSTACLE_TYPES = ("box", "sphere", "cylinder")
 
@@ -65,7 +67,8 @@ class Range:
 #: conventions); pitch within +-90 deg here (the vehicle's limit is the problem's
 #: check); a start speed only positive here (the vehicle's top speed is the
 #: problem's check); a sensor range up to 10 km and a full-cone field of view up
-#: to 2 pi; a clearance up to 1 km.
+#: to 2 pi; a clearance up to 1 km; current components and speeds up to 10 m/s
+#: (about 20 knots, beyond any tidal race).
 RANGES: dict[str, Range] = {
     "position": Range(-1.0e6, 1.0e6, "m"),
     "size": Range(0.0, 1.0e5, "m", open_low=True),
@@ -76,6 +79,8 @@ RANGES: dict[str, Range] = {
     "sensor_range": Range(0.0, 1.0e4, "m", open_low=True),
     "fov": Range(0.0, 2.0 * math.pi, "rad", open_low=True),
     "clearance": Range(0.0, 1.0e3, "m"),
+    "current": Range(-10.0, 10.0, "m/s"),
+    "current_speed": Range(0.0, 10.0, "m/s"),
 }
 
 
@@ -149,6 +154,7 @@ class Scenario:
     clearance: float
     vehicle: Mapping[str, float]
     description: str = ""
+    current: CurrentField = STILL_WATER
 
 
 def _get(obj: Mapping[str, Any], key: str, path: str) -> Any:
@@ -272,6 +278,8 @@ def parse_scenario(raw: Any) -> Scenario:
     start = _get(raw, "start", "")
     goal = _get(raw, "goal", "")
     sensor = _section(raw, "sensor")
+    # here, not at the top: current_format builds on this module's ScenarioError and checks
+    from rksp.planner.core.current_format import parse_current
     return Scenario(
         name=_text(raw, "name", "unnamed", ""),
         description=_text(raw, "description", "", ""),
@@ -290,4 +298,5 @@ def parse_scenario(raw: Any) -> Scenario:
         sensor_fov=_optional(sensor, "fov", math.radians(120.0), "sensor", "fov"),
         clearance=_optional(raw, "clearance", 0.0, "", "clearance"),
         vehicle=_vehicle(raw),
+        current=parse_current(raw["current"], "current") if "current" in raw else STILL_WATER,
     )

@@ -20,12 +20,20 @@ import numpy as np
 @dataclass(frozen=True)
 class Trajectory:
     """Time-stamped states and controls; ``controls[k]`` is held over
-    ``[t[k], t[k+1])`` (zero-order hold), the last one after the end.  The shared
-    format's samples (:meth:`to_samples`) are its JSON form."""
+    ``[t[k], t[k+1])`` (zero-order hold), the last one after the end.  The states'
+    velocity is over ground (body frame); ``velocity_water`` the body-frame velocity
+    through the water where a current flows (None: still water, the same).  The
+    shared format's samples (:meth:`to_samples`) are its JSON form."""
 
     t: np.ndarray          # (N,) s
     states: np.ndarray     # (N, 12)
     controls: np.ndarray   # (N, 3) rudder rad, elevator rad, thrust N
+    velocity_water: np.ndarray | None = None   # (N, 3) m/s, body frame
+
+    @property
+    def water_velocity(self) -> np.ndarray:
+        """(N, 3) m/s body-frame velocity through the water."""
+        return self.states[:, 6:9] if self.velocity_water is None else self.velocity_water
 
     @property
     def duration(self) -> float:
@@ -40,12 +48,14 @@ class Trajectory:
     def to_samples(self) -> list[dict[str, Any]]:
         """The trajectory as samples of the shared format."""
         rows = []
+        water = self.water_velocity
         for k in range(len(self.t)):
             s, c = self.states[k], self.controls[k]
             rows.append({
                 "t": round(float(self.t[k]), 6),
                 "position": s[0:3].tolist(), "attitude": s[3:6].tolist(),
-                "velocity": s[6:9].tolist(), "rates": s[9:12].tolist(),
+                "velocity": s[6:9].tolist(), "velocity_water": water[k].tolist(),
+                "rates": s[9:12].tolist(),
                 "controls": {"rudder": float(c[0]), "elevator": float(c[1]),
                              "thrust": float(c[2])},
             })
@@ -80,11 +90,14 @@ class Waypoints:
 
 @dataclass(frozen=True)
 class PathFigures:
-    """Duration (s), length (m) and, where it has them, waypoint count of a path."""
+    """Duration (s), length (m) and, where they are known, waypoint count, energy (J)
+    and mean speed over ground (m/s) of a path."""
 
     duration_s: float
     length_m: float
     waypoints: int | None = None
+    energy_j: float | None = None
+    mean_speed_mps: float | None = None
 
     @classmethod
     def of(cls, trajectory: Trajectory, waypoints: int | None = None) -> PathFigures:

@@ -24,12 +24,15 @@ CP1; otherwise methods 1 and 2 do not apply.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import TypeAlias
 
 import numpy as np
 
 from rksp.planner.core.deadline import Deadline
+from rksp.planner.core.energy import in_water
 from rksp.planner.core.flyability import check_flyable
 from rksp.planner.core.outcome import Rejection, ReplanStatus
 from rksp.planner.core.problem import Goal, PlanningProblem
@@ -57,7 +60,7 @@ LOCAL_MARGIN = 80.0      # m around the LS..LG section: the local tree's samplin
 LOCAL_SHARE = 0.6        # share of the budget for methods 1-2 (the rest: 3-4)
 MAX_REPAIRS = 3          # conflicts repaired in one call, in order along the plan
 
-Outcome = Trajectory | Rejection   # a plan, or why a method gave none
+Outcome: TypeAlias = Trajectory | Rejection   # a plan, or why a method gave none
 Tried = list[tuple[ReplanMethod, Outcome]]
 
 
@@ -97,12 +100,19 @@ class Replanner:
         self.refine = refine
         self.sections = SectionBuilder(problem, local_iterations)
         if refine:
-            prepare(problem.vehicle)
+            prepare(problem)
 
     def replan(self, plan: Trajectory, version: int, t_now: float, update: ObstacleUpdate,
                deadline: Deadline | None = None) -> ReplanResult:
         """Check the remaining plan against ``update`` and repair it if needed, by
-        ``deadline`` (default: ``budget`` s from now)."""
+        ``deadline`` (default: ``budget`` s from now); the plan returned carries its
+        velocity through the water."""
+        result = self._replan(plan, version, t_now, update, deadline)
+        return dataclasses.replace(result,
+                                   trajectory=in_water(result.trajectory, self.problem.current))
+
+    def _replan(self, plan: Trajectory, version: int, t_now: float, update: ObstacleUpdate,
+                deadline: Deadline | None) -> ReplanResult:
         deadline = deadline or Deadline.after(self.budget)
         call = CallRecord(deadline, deadline.share(LOCAL_SHARE))
         static = updated_obstacles(self.problem.scenario.obstacles, update)

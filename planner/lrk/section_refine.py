@@ -21,7 +21,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rksp.dynamics.parameters import VehicleParameters
 from rksp.planner.core.deadline import Deadline
 from rksp.planner.core.outcome import RefineStatus, Rejection
 from rksp.planner.core.problem import Goal, PlanningProblem
@@ -31,18 +30,18 @@ from rksp.planner.core.validity import MovingObstacle, ValidityChecker
 from rksp.planner.lrk.conflict import find_conflict
 from rksp.planner.lrk.sections import SectionBuilder
 from rksp.planner.lrk.update import SectionRefinement
-from rksp.planner.npo.ocp import OCPShape, ocp_for
-from rksp.planner.npo.refine import NODE_SPACING, SLOTS, SUBSTEPS, refine
+from rksp.planner.npo.ocp import ocp_for
+from rksp.planner.npo.refine import NODE_SPACING, ocp_shape, refine
 
 SECTION_NODES = (12, 18, 24, 36)   # shooting intervals a section may get
 SECTION_GOAL_RADIUS = 5.0      # m around the section's end
 REFINE_MIN = 0.25              # s of budget left below which a section is not refined
 
 
-def prepare(vehicle: VehicleParameters) -> None:
-    """Build (once per process) the solvers of every section shape."""
+def prepare(problem: PlanningProblem) -> None:
+    """Build (once per process) the solvers of every section shape of ``problem``."""
     for n in SECTION_NODES:
-        ocp_for(OCPShape(vehicle, n, 2 * SLOTS, SUBSTEPS))
+        ocp_for(ocp_shape(problem, n))
 
 
 def section_nodes(duration: float) -> int | None:
@@ -76,11 +75,13 @@ def refine_section(problem: PlanningProblem, section: Trajectory, static: list[O
                                        "section too long to refine in a re-plan", before)
     sc = problem.scenario
     target = goal or Goal(section.states[-1, :3].copy(), SECTION_GOAL_RADIUS)
-    local = PlanningProblem(
-        dataclasses.replace(sc, obstacles=tuple(static), goal_position=target.position,
-                            goal_radius=target.radius),
-        problem.vehicle, section.states[0].copy(),
-        ValidityChecker(static, sc.clearance, sc.bounds_min, sc.bounds_max))
+    # a section ends at a local goal: the mission's arrival deadline is not its own
+    local = dataclasses.replace(
+        problem, objective=dataclasses.replace(problem.objective, arrive_by_s=None),
+        scenario=dataclasses.replace(sc, obstacles=tuple(static), goal_position=target.position,
+                                     goal_radius=target.radius),
+        start_state=section.states[0].copy(),
+        checker=ValidityChecker(static, sc.clearance, sc.bounds_min, sc.bounds_max))
     warm = Trajectory(section.t - section.t[0], section.states, section.controls)
     u_start = section.controls[0] if actuators is None else actuators
     result = refine(local, warm, u_start, deadline, nodes, moving, t0)

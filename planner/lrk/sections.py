@@ -56,9 +56,9 @@ class SectionBuilder:
         self.problem = problem
         self.local_iterations = local_iterations
         self.seed = seed
-        self.sim = ClosedLoopSimulator(problem.vehicle)
-        self.los = ClosedLoopSimulator(problem.vehicle, guidance="los")
-        warm_up_tracker(problem.vehicle, self.sim.dt)
+        self.sim = ClosedLoopSimulator(problem.vehicle, current=problem.current)
+        self.los = ClosedLoopSimulator(problem.vehicle, guidance="los", current=problem.current)
+        warm_up_tracker(problem.vehicle, self.sim.dt, problem.current)
 
     def checker(self, obstacles: Sequence[Obstacle]) -> ValidityChecker:
         sc = self.problem.scenario
@@ -95,7 +95,8 @@ class SectionBuilder:
         scenario = dataclasses.replace(sc, obstacles=tuple(static), goal_position=goal.position,
                                        goal_radius=goal.radius, bounds_min=low, bounds_max=high)
         checker = ValidityChecker(static, sc.clearance, low, high)
-        local = PlanningProblem(scenario, self.problem.vehicle, plan.states[ls].copy(), checker)
+        local = dataclasses.replace(self.problem, scenario=scenario,
+                                    start_state=plan.states[ls].copy(), checker=checker)
         settings = RKPSettings(seed=self.seed, max_iterations=self.local_iterations,
                                goal_connect=LOCAL_CONNECT)
         sampler = Sampler(low, high, goal, LOCAL_GOAL_BIAS, hints, LOCAL_HINT_BIAS)
@@ -203,7 +204,8 @@ class SectionBuilder:
             return None
         flown, applied = track_reference(self.problem.vehicle, end, section.controls[-1],
                                           rest.t, rest.states, rest.controls,
-                                          float(section.t[-1] - section.t[-2]))
+                                          float(section.t[-1] - section.t[-2]),
+                                          self.problem.current)
         error = join_error(flown, rest.states)
         joined = np.nonzero((error <= 1.0) & (rest.t - rest.t[0] <= JOIN_TIME))[0]
         if not len(joined):

@@ -1,6 +1,9 @@
 """The NPO refinement: a direct-multiple-shooting OCP solved by IPOPT.
 
-    minimise    T + w_rate * sum |h r_fins,k|^2 / fin_max^2 + w_fin * sum |a_fins,k|^2 / fin_max^2
+    minimise    J + w_rate * sum |h r_fins,k|^2 / fin_max^2 + w_fin * sum |a_fins,k|^2 / fin_max^2,
+                J = T (time), or J = (sum_k h (F u_r)_k,k+1 + P_hotel T) / P_ref (energy:
+                thrust F times surge through the water u_r, trapezoidal over the nodes,
+                plus the hotel load; P_ref the power at the planning speed, so J is in s)
     over        X = [x_0 .. x_N] (12 x (N+1)) vehicle states,
                 A = [a_0 .. a_N] (3 x (N+1)) actuator positions (rudder, elevator rad; thrust N),
                 R = [r_0 .. r_{N-1}] (3 x N) actuator rates (rad/s, rad/s, N/s), T (s)
@@ -12,6 +15,11 @@
                 |psi_dot_j| <= 0.95 * 3 deg/s                       (yaw_rate;  nodes, then the
                 |theta_j| <= pitch_cmd_max - 0.5 deg                (pitch_between; RK4 sub-steps
                                                                     between the nodes)
+                u_r,j >= lo - max(0, lo - u_r,0) fade(t_j)          (speed_above; nodes and
+                u_r,j <= hi + max(0, u_r,0 - hi) fade(t_j)          speed_below; sub-steps: the
+                                                                    objective's band after a start
+                                                                    transient, fade(t) = (1 + t/tau)
+                                                                    exp(-t/tau), tau = 4 s)
                 n_ks . p_k - d_ks T >= b_ks                         (clearance: the half-spaces of
                                                                     rksp.planner.npo.corridor;
                                                                     d_ks != 0: a moving obstacle's)
@@ -20,7 +28,7 @@
                 |a_fins| <= fin_max, thrust_min <= a_thrust <= thrust_max   (actuator range)
                 |theta_k| <= pitch_cmd_max - 0.5 deg  (at the nodes)
                 bounds_min + m <= p_k <= bounds_max - m, |p_k - warm start| <= trust (per axis)
-                0.3 T0 <= T <= 3 T0
+                0.3 T0 <= T <= min(3 T0, arrive_by)
     (margins: the rate and pitch limits must also hold between the nodes).
 
 The actuators are states of the NLP and their rates its controls, so the
@@ -51,11 +59,26 @@ import casadi as ca
 import numpy as np
 
 from rksp.dynamics.actuators import thrust_rate_max
+from rksp.dynamics.current import STILL_WATER, CurrentField, relative_velocity
 from rksp.dynamics.integrator import rk4
-from rksp.dynamics.model import auv_ode, euler_rates
+from rksp.dynamics.model import auv_ode, euler_rates, water_velocity
 from rksp.dynamics.parameters import VehicleParameters
-from rksp.dynamics.state import ELEVATOR, NU, NX, PHI, POSITION, RUDDER, THETA, Expr, Q, R
+from rksp.dynamics.state import (
+    ELEVATOR,
+    NU,
+    NX,
+    PHI,
+    POSITION,
+    RUDDER,
+    THETA,
+    THRUST,
+    Expr,
+    Q,
+    R,
+    U,
+)
 from rksp.planner.core.deadline import Deadline
+from rksp.planner.core.objective import SPEED_TRANSIENT_S
 from rksp.planner.core.problem import Goal
 from rksp.planner.npo.corridor import HalfSpaces
 
@@ -68,17 +91,42 @@ RATE_MARGIN = 0.95  # node rate constraints at this fraction of the limit (rates
 PITCH_MARGIN = 0.008726646259971648  # rad (0.5 deg): node pitch bound inside the limit, same reason
 FINS = slice(RUDDER, ELEVATOR + 1)   # the fin actuators (and their rates)
 NZ = NX + NU                         # NLP state: vehicle state and actuator positions
+UNBOUNDED_SPEED = 1.0e3              # m/s, the band's value for "no bound" (finite for IPOPT)
 
 
 @dataclass(frozen=True)
 class OCPShape:
     """What the cached solver depends on: vehicle, ``nodes`` N intervals, ``slots``
-    half-spaces per node, ``substeps`` RK4 steps per interval."""
+    half-spaces per node, ``substeps`` RK4 steps per interval, whether the cost is
+    energy (else time), and the current the vehicle flies in."""
 
     vehicle: VehicleParameters
     nodes: int
     slots: int
     substeps: int
+    energy: bool = False
+    current: CurrentField = STILL_WATER
+
+
+@dataclass(frozen=True)
+class OCPTerms:
+    """What the objective asks of one solve: the band ``speed_low``..``speed_high`` (m/s
+    through the water; +-inf for none) held after the start transient, the hotel load
+    ``hotel_w`` (W) and the reference power ``power_ref_w`` (W) of the energy cost, and
+    the latest arrival ``arrive_by_s`` (s, None for none)."""
+
+    speed_low: float = -np.inf
+    speed_high: float = np.inf
+    hotel_w: float = 0.0
+    power_ref_w: float = 1.0
+    arrive_by_s: float | None = None
+
+    def parameters(self, u_water_start: float) -> np.ndarray:
+        """``[speed_low, speed_high, u_r at the start, hotel_w, power_ref_w]``, the band
+        finite (:data:`UNBOUNDED_SPEED` for none)."""
+        low = max(self.speed_low, -UNBOUNDED_SPEED)
+        high = min(self.speed_high, UNBOUNDED_SPEED)
+        return np.array([low, high, u_water_start, self.hotel_w, self.power_ref_w])
 
 
 @dataclass(frozen=True)
@@ -170,10 +218,20 @@ class Constraint:
         return int(self.expression.numel())
 
 
-def _ramped_ode(p: VehicleParameters) -> ca.Function:
+def _ramped_ode(p: VehicleParameters, current: CurrentField) -> ca.Function:
     """``d(x, a)/dt = (f(x, a), r)``: the model with its actuators ramped at rates ``r``."""
     z, r = ca.SX.sym("z", NZ), ca.SX.sym("r", NU)
-    return ca.Function("ramped_model", [z, r], [ca.vertcat(auv_ode(p)(z[:NX], z[NX:]), r)])
+    return ca.Function("ramped_model", [z, r],
+                       [ca.vertcat(auv_ode(p, current)(z[:NX], z[NX:]), r)])
+
+
+def _surge_through_water(X: Expr, current: CurrentField) -> Expr:
+    """The surge speed through the water (m/s) of each column (a vehicle state) of ``X``."""
+    if current.is_still:
+        return X[U, :]
+    x = ca.SX.sym("x", NX)
+    surge = ca.Function("surge_water", [x], [water_velocity(x, current)[0]])
+    return surge.map(X.size2())(X)
 
 
 def _constraints(shape: OCPShape, Z: Expr, rates: Expr, T: Expr,
@@ -183,7 +241,7 @@ def _constraints(shape: OCPShape, Z: Expr, rates: Expr, T: Expr,
     p, n, slots = shape.vehicle, shape.nodes, shape.slots
     h = T / n
     zs, rs, hs = ca.SX.sym("z", NZ), ca.SX.sym("r", NU), ca.SX.sym("h")
-    ode, z, steps = _ramped_ode(p), zs, []
+    ode, z, steps = _ramped_ode(p, shape.current), zs, []
     for _ in range(shape.substeps):
         z = rk4(ode, z, rs, hs / shape.substeps)
         steps.append(z)
@@ -193,6 +251,8 @@ def _constraints(shape: OCPShape, Z: Expr, rates: Expr, T: Expr,
     # the rate limits hold at the nodes and at the RK4 sub-steps between them
     X = ca.horzcat(Z[:NX, :], inner[:NX, :])
     theta_rate, psi_rate = euler_rates(X[PHI, :], X[THETA, :], X[Q, :], X[R, :])
+    speed_low, speed_high = _speed_envelope(shape, T, par["terms"])
+    u_water = _surge_through_water(X, shape.current)
     normals, offsets, drifts = par["normals"], par["offsets"], par["drifts"]
     clear = ca.vertcat(*[ca.sum1(normals[3 * s:3 * s + 3, :] * Z[POSITION, :]) - offsets[s, :]
                          - drifts[s, :] * T for s in range(slots)])
@@ -208,18 +268,44 @@ def _constraints(shape: OCPShape, Z: Expr, rates: Expr, T: Expr,
         Constraint("pitch_rate", ca.vec(theta_rate), -pitch_rate, pitch_rate),
         Constraint("yaw_rate", ca.vec(psi_rate), -yaw_rate, yaw_rate),
         Constraint("pitch_between", ca.vec(inner[THETA, :]), -pitch, pitch),
+        Constraint("speed_above", ca.vec(u_water - speed_low), 0.0, np.inf),
+        Constraint("speed_below", ca.vec(speed_high - u_water), 0.0, np.inf),
         Constraint("clearance", ca.vec(clear), 0.0, np.inf),
         Constraint("goal", ca.dot(end_gap, end_gap) - (par["goal_r"] - goal_margin) ** 2,
                    -np.inf, 0.0),
     )
 
 
-def _objective(shape: OCPShape, Z: Expr, rates: Expr, T: Expr) -> Expr:
-    """Final time plus the fin-change and fin-deflection penalties (s)."""
+def _sample_times(shape: OCPShape) -> np.ndarray:
+    """Times of the rate-checked samples (the nodes, then the RK4 sub-steps interval by
+    interval) in units of the interval length ``T / N``."""
+    n, m = shape.nodes, shape.substeps
+    inner = (np.arange(n)[:, None] + np.arange(1, m)[None, :] / m).ravel()
+    return np.concatenate([np.arange(n + 1.0), inner])
+
+
+def _speed_envelope(shape: OCPShape, T: Expr, terms: Expr) -> tuple[Expr, Expr]:
+    """The speed band at the rate-checked samples, widened at the start to take in the
+    start speed and closing on the band with time constant ``SPEED_TRANSIENT_S``."""
+    low, high, u0 = terms[0], terms[1], terms[2]
+    t = ca.DM(_sample_times(shape)).T * (T / shape.nodes) / SPEED_TRANSIENT_S
+    fade = (1.0 + t) * ca.exp(-t)
+    return low - ca.fmax(0.0, low - u0) * fade, high + ca.fmax(0.0, u0 - high) * fade
+
+
+def _objective(shape: OCPShape, Z: Expr, rates: Expr, T: Expr, terms: Expr) -> Expr:
+    """Final time (or the energy over the reference power, s) plus the fin-change and
+    fin-deflection penalties (s)."""
     scale = shape.vehicle.fin_max**2
-    change = rates[FINS, :] * (T / shape.nodes)
-    return (T + W_RATE * ca.sumsqr(change) / scale
-            + W_FIN * ca.sumsqr(Z[NX + RUDDER:NX + ELEVATOR + 1, :]) / scale)
+    h = T / shape.nodes
+    change = rates[FINS, :] * h
+    penalties = (W_RATE * ca.sumsqr(change) / scale
+                 + W_FIN * ca.sumsqr(Z[NX + RUDDER:NX + ELEVATOR + 1, :]) / scale)
+    if not shape.energy:
+        return T + penalties
+    power = Z[NX + THRUST, :] * _surge_through_water(Z[:NX, :], shape.current)
+    propulsive = h * (ca.sum2(power) - 0.5 * (power[0] + power[-1]))
+    return (propulsive + terms[3] * T) / terms[4] + penalties
 
 
 def _ipopt_options(callback: DeadlineCallback) -> dict[str, Any]:
@@ -246,7 +332,8 @@ class MultipleShootingOCP:
                "goal": ca.MX.sym("goal", 3), "goal_r": ca.MX.sym("goal_r"),
                "normals": ca.MX.sym("normals", 3 * slots, n + 1),
                "offsets": ca.MX.sym("offsets", slots, n + 1),
-               "drifts": ca.MX.sym("drifts", slots, n + 1)}
+               "drifts": ca.MX.sym("drifts", slots, n + 1),
+               "terms": ca.MX.sym("terms", 5)}
         self.constraints = _constraints(shape, Z, rates, T, par)
         sizes = [row.size for row in self.constraints]
         ends = np.cumsum([0, *sizes])
@@ -258,20 +345,28 @@ class MultipleShootingOCP:
                                    for row in self.constraints]).astype(float)
         w = ca.vertcat(ca.vec(Z), ca.vec(rates), T)
         params = ca.vertcat(par["x_start"], par["u_start"], par["goal"], par["goal_r"],
-                            ca.vec(par["normals"]), ca.vec(par["offsets"]), ca.vec(par["drifts"]))
+                            ca.vec(par["normals"]), ca.vec(par["offsets"]), ca.vec(par["drifts"]),
+                            par["terms"])
         self._layout = (NZ * (n + 1), NU * n)
         self._callback = DeadlineCallback(w.numel(), int(ends[-1]), params.numel())
-        nlp = {"x": w, "f": _objective(shape, Z, rates, T),
+        nlp = {"x": w, "f": _objective(shape, Z, rates, T, par["terms"]),
                "g": ca.vertcat(*(row.expression for row in self.constraints)), "p": params}
         self.solver = ca.nlpsol("npo", "ipopt", nlp, _ipopt_options(self._callback))
         self.build_time = time.perf_counter() - started
+
+    def _surge_at_start(self, x_start: np.ndarray) -> float:
+        current = self.shape.current
+        if current.is_still:
+            return float(x_start[U])
+        return float(relative_velocity(x_start[None, :], current)[0, 0])
 
     def rows(self, name: str) -> slice:
         """Where the row ``name`` sits in ``g`` (and in ``lbg``, ``ubg``)."""
         return self._rows[name]
 
     def _variable_bounds(self, bounds: tuple[np.ndarray, np.ndarray], T_guess: float,
-                         corridor: np.ndarray, trust: float) -> tuple[np.ndarray, np.ndarray]:
+                         corridor: np.ndarray, trust: float, arrive_by: float | None
+                         ) -> tuple[np.ndarray, np.ndarray]:
         p, n = self.shape.vehicle, self.shape.nodes
         lo_x = np.full((NZ, n + 1), -np.inf)
         hi_x = np.full((NZ, n + 1), np.inf)
@@ -283,13 +378,15 @@ class MultipleShootingOCP:
         hi_x[NX:] = np.array([[p.fin_max], [p.fin_max], [p.thrust_max]])
         slew = np.array([[p.fin_rate_max], [p.fin_rate_max], [thrust_rate_max(p)]])
         lo_u, hi_u = np.tile(-slew, (1, n)), np.tile(slew, (1, n))
-        lbw = np.concatenate([lo_x.ravel(order="F"), lo_u.ravel(order="F"), [0.3 * T_guess]])
-        ubw = np.concatenate([hi_x.ravel(order="F"), hi_u.ravel(order="F"), [3.0 * T_guess]])
+        T_max = 3.0 * T_guess if arrive_by is None else min(3.0 * T_guess, arrive_by)
+        T_min = min(0.3 * T_guess, T_max)
+        lbw = np.concatenate([lo_x.ravel(order="F"), lo_u.ravel(order="F"), [T_min]])
+        ubw = np.concatenate([hi_x.ravel(order="F"), hi_u.ravel(order="F"), [T_max]])
         return lbw, ubw
 
     def solve(self, x_start: np.ndarray, u_start: np.ndarray, goal: Goal,
               bounds: tuple[np.ndarray, np.ndarray], half_spaces: HalfSpaces, warm: WarmStart,
-              deadline: Deadline, trust: float) -> OCPSolution:
+              deadline: Deadline, trust: float, terms: OCPTerms | None = None) -> OCPSolution:
         """Solve from ``warm`` until converged, failed, or ``deadline`` passes.
 
         Parameters
@@ -301,16 +398,21 @@ class MultipleShootingOCP:
             ``normals[k, s] . p_k - drifts[k, s] T >= offsets[k, s]``.
         warm : the warm start; node positions stay within ``trust`` m (per axis) of it.
         deadline : IPOPT is stopped (``interrupted``) once it has passed.
+        terms : the objective's speed band, energy figures and arrival deadline
+            (default: none of them).
         """
+        terms = terms or OCPTerms()
         n, slots = self.shape.nodes, self.shape.slots
         params = np.concatenate([x_start, u_start, goal.position, [goal.radius],
                                  half_spaces.normals.reshape(n + 1, 3 * slots).T.ravel(order="F"),
                                  half_spaces.offsets.T.ravel(order="F"),
-                                 half_spaces.drifts.T.ravel(order="F")])
+                                 half_spaces.drifts.T.ravel(order="F"),
+                                 terms.parameters(self._surge_at_start(x_start))])
         guess = np.hstack([warm.states, warm.actuators])
         rates = np.diff(warm.actuators, axis=0) * (n / warm.T)
         w0 = np.concatenate([guess.ravel(), rates.ravel(), [warm.T]])
-        lbw, ubw = self._variable_bounds(bounds, warm.T, warm.states[:, POSITION], trust)
+        lbw, ubw = self._variable_bounds(bounds, warm.T, warm.states[:, POSITION], trust,
+                                         terms.arrive_by_s)
         w0 = np.clip(w0, lbw, ubw)
         self._callback.arm(deadline)
         started = time.perf_counter()

@@ -188,7 +188,7 @@ def prune(problem: PlanningProblem, rkp: Trajectory, waypoints: Waypoints, deadl
           ) -> tuple[PrunedPath, PruneStats]:
     """Stages 1 and 2 from the RKP path ``rkp`` through ``waypoints`` (the tree vertices),
     within ``deadline``: the pruned path and its figures."""
-    sim = ClosedLoopSimulator(problem.vehicle, guidance="los")
+    sim = ClosedLoopSimulator(problem.vehicle, guidance="los", current=problem.current)
     pruner = Pruner(WaypointFollower(sim, problem.checker, problem.goal),
                     sim.initial_state(problem.start_state))
     started = time.perf_counter()

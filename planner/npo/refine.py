@@ -33,7 +33,7 @@ from rksp.planner.core.trajectory import Trajectory
 from rksp.planner.core.validity import MovingObstacle
 from rksp.planner.npo.certificate import Certificate, CertificateFigures, certify
 from rksp.planner.npo.corridor import interval_half_spaces
-from rksp.planner.npo.ocp import OCPShape, OCPSolution, WarmStart, ocp_for
+from rksp.planner.npo.ocp import OCPShape, OCPSolution, OCPTerms, WarmStart, ocp_for
 
 NODE_SPACING = 5.0           # s, target shooting interval
 SLOTS = 4                    # half-spaces per shooting interval (a node has 2 x SLOTS)
@@ -71,6 +71,21 @@ class Refinement:
     status: RefineStatus
     trajectory: Trajectory | None
     stats: RefineStats
+
+
+def ocp_shape(problem: PlanningProblem, nodes: int) -> OCPShape:
+    """The OCP shape of ``problem`` with ``nodes`` intervals (its cost: the objective's)."""
+    return OCPShape(problem.vehicle, nodes, 2 * SLOTS, SUBSTEPS,
+                    problem.objective.minimises_energy, problem.current)
+
+
+def ocp_terms(problem: PlanningProblem) -> OCPTerms:
+    """The objective's terms of the OCP: its speed band, the hotel load, the reference
+    power (hotel plus surge drag power at the planning speed, W) and the arrival deadline."""
+    vehicle, objective = problem.vehicle, problem.objective
+    low, high = objective.speed_band(vehicle)
+    power_ref = vehicle.hotel_power - vehicle.Xuu * vehicle.cruise_speed**3
+    return OCPTerms(low, high, vehicle.hotel_power, power_ref, objective.arrive_by_s)
 
 
 def _warm_start(traj: Trajectory, nodes: int | None = None) -> WarmStart:
@@ -129,7 +144,7 @@ def refine(problem: PlanningProblem, warm: Trajectory, u_start: np.ndarray, dead
     guess = _warm_start(warm, nodes)
     n = guess.nodes
     built = time.perf_counter()
-    ocp = ocp_for(OCPShape(problem.vehicle, n, 2 * SLOTS, SUBSTEPS))
+    ocp = ocp_for(ocp_shape(problem, n))
     build_s = time.perf_counter() - built
     if deadline.expired():
         return _ended(out_of_time, "the deadline passed during the solver build", limit, n,
@@ -139,7 +154,8 @@ def refine(problem: PlanningProblem, warm: Trajectory, u_start: np.ndarray, dead
                                        sc.clearance + CLEARANCE_MARGIN, SLOTS, REACH, moving,
                                        t0, guess.T)
     solution = ocp.solve(problem.start_state, u_start, problem.goal,
-                         (sc.bounds_min, sc.bounds_max), half_spaces, guess, deadline, TRUST)
+                         (sc.bounds_min, sc.bounds_max), half_spaces, guess, deadline, TRUST,
+                         ocp_terms(problem))
     if solution.interrupted:
         return _ended(out_of_time, f"the deadline stopped IPOPT after {solution.iterations}"
                       " iterations", limit, n, build_s, solution)
@@ -150,7 +166,8 @@ def refine(problem: PlanningProblem, warm: Trajectory, u_start: np.ndarray, dead
     if deadline.expired():
         return _ended(out_of_time, "the deadline passed before the certificate", limit, n,
                       build_s, solution)
-    flight = track(problem.vehicle, solution.states, solution.actuators, solution.T, u_start)
+    flight = track(problem.vehicle, solution.states, solution.actuators, solution.T, u_start,
+                   current=problem.current)
     certificate = certify(problem, flight)
     if not certificate.passed:
         return _ended(RefineStatus.CERTIFICATE_FAILED, str(certificate.reason), limit, n,

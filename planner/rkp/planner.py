@@ -122,7 +122,10 @@ class RKPlanner:
                  motion: MotionValidator | None = None) -> None:
         self.problem = problem
         self.settings = settings or RKPSettings()
-        self.sim = sim or ClosedLoopSimulator(problem.vehicle)
+        self.sim = sim or ClosedLoopSimulator(problem.vehicle, current=problem.current)
+        if self.sim.params != problem.vehicle or self.sim.current != problem.current:
+            raise ValueError("the simulator must fly the problem's vehicle (its planning speed)"
+                             " in the problem's current")
         self.start = start or Start(self.sim.initial_state(problem.start_state))
         self.goal = goal or problem.goal
         sc = problem.scenario

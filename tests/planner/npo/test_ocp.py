@@ -39,7 +39,7 @@ START = cruise_state(30.0, P.cruise_speed)  # at the origin, heading x, 30 m dee
 U_TRIM = np.array([0.0, 0.0, TRIM])
 OPEN = (np.full(3, -500.0), np.full(3, 500.0))
 ROWS = ("initial_state", "dynamics_gaps", "pitch_rate", "yaw_rate", "pitch_between",
-        "clearance", "goal")
+        "speed_above", "speed_below", "clearance", "goal")
 TOL = 1e-6
 
 
@@ -90,6 +90,7 @@ def test_the_table_names_every_row_and_its_bounds_have_the_g_size() -> None:
     assert sum(row.size for row in ocp.constraints) == size == len(ocp.lbg) == len(ocp.ubg)
     expected = {"initial_state": NX + NU, "dynamics_gaps": (NX + NU) * n,
                 "pitch_rate": 4 * n + 1, "yaw_rate": 4 * n + 1, "pitch_between": 3 * n,
+                "speed_above": 4 * n + 1, "speed_below": 4 * n + 1,
                 "clearance": slots * (n + 1), "goal": 1}
     covered = np.zeros(size, dtype=int)
     for name in ROWS:
