@@ -18,6 +18,7 @@ import numpy as np
 
 from rksp.dynamics.simulator import ClosedLoopSimulator
 from rksp.planner.core.deadline import Deadline
+from rksp.planner.core.objective import Objective
 from rksp.planner.core.problem import PlanningProblem, build_problem
 from rksp.planner.core.scenario import builtin_scenario
 from rksp.planner.rkp.planner import RKPlanner, RKPSettings
@@ -27,8 +28,8 @@ TABLE2_VERTICES = {"maze-like": 8849, "narrow-passage": 6325, "unknown-static": 
                    "dynamic": 2131}
 
 
-def _load(name: str) -> PlanningProblem:
-    problem = build_problem(builtin_scenario(name))
+def _load(name: str, objective: Objective | None = None) -> PlanningProblem:
+    problem = build_problem(builtin_scenario(name), objective)
     if not isinstance(problem, PlanningProblem):
         raise SystemExit(f"{name}: {problem.message}")
     return problem

@@ -94,7 +94,8 @@ def test_no_code_reads_the_shared_folder() -> None:
 
 def test_public_scenarios_are_built_in() -> None:
     names = builtin_names()
-    assert names == ("dynamic", "maze-like", "narrow-passage", "open-water", "unknown-static")
+    assert names == ("dynamic", "maze-like", "narrow-passage", "open-water", "river-crossing",
+                     "unknown-static")
     for name in names:
         assert {"bounds", "start", "goal", "obstacles"} <= set(builtin_scenario(name))
 

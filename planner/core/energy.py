@@ -42,6 +42,8 @@ def in_water(trajectory: Trajectory, current: CurrentField) -> Trajectory:
     """``trajectory`` with its body-frame velocity through the water (``velocity_water``)
     computed in ``current`` (None in still water, where it equals the velocity)."""
     if current.is_still:
+        if trajectory.velocity_water is None:
+            return trajectory
         return dataclasses.replace(trajectory, velocity_water=None)
     return dataclasses.replace(trajectory,
                                velocity_water=relative_velocity(trajectory.states, current))

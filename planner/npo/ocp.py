@@ -61,7 +61,7 @@ import numpy as np
 from rksp.dynamics.actuators import thrust_rate_max
 from rksp.dynamics.current import STILL_WATER, CurrentField, relative_velocity
 from rksp.dynamics.integrator import rk4
-from rksp.dynamics.model import auv_ode, euler_rates, water_velocity
+from rksp.dynamics.model import auv_ode, euler_rates
 from rksp.dynamics.parameters import VehicleParameters
 from rksp.dynamics.state import (
     ELEVATOR,
@@ -71,16 +71,21 @@ from rksp.dynamics.state import (
     POSITION,
     RUDDER,
     THETA,
-    THRUST,
     Expr,
     Q,
     R,
     U,
 )
 from rksp.planner.core.deadline import Deadline
-from rksp.planner.core.objective import SPEED_TRANSIENT_S
 from rksp.planner.core.problem import Goal
 from rksp.planner.npo.corridor import HalfSpaces
+from rksp.planner.npo.objective_terms import (
+    OCPTerms,
+    energy_cost,
+    speed_envelope,
+    surge_through_water,
+)
+from rksp.planner.npo.stop_callback import DeadlineCallback
 
 W_RATE = 1.0      # s per (fin_max)^2 of fin change over an interval
 W_FIN = 0.05      # s per (fin_max)^2 of fin deflection
@@ -91,7 +96,6 @@ RATE_MARGIN = 0.95  # node rate constraints at this fraction of the limit (rates
 PITCH_MARGIN = 0.008726646259971648  # rad (0.5 deg): node pitch bound inside the limit, same reason
 FINS = slice(RUDDER, ELEVATOR + 1)   # the fin actuators (and their rates)
 NZ = NX + NU                         # NLP state: vehicle state and actuator positions
-UNBOUNDED_SPEED = 1.0e3              # m/s, the band's value for "no bound" (finite for IPOPT)
 
 
 @dataclass(frozen=True)
@@ -106,27 +110,6 @@ class OCPShape:
     substeps: int
     energy: bool = False
     current: CurrentField = STILL_WATER
-
-
-@dataclass(frozen=True)
-class OCPTerms:
-    """What the objective asks of one solve: the band ``speed_low``..``speed_high`` (m/s
-    through the water; +-inf for none) held after the start transient, the hotel load
-    ``hotel_w`` (W) and the reference power ``power_ref_w`` (W) of the energy cost, and
-    the latest arrival ``arrive_by_s`` (s, None for none)."""
-
-    speed_low: float = -np.inf
-    speed_high: float = np.inf
-    hotel_w: float = 0.0
-    power_ref_w: float = 1.0
-    arrive_by_s: float | None = None
-
-    def parameters(self, u_water_start: float) -> np.ndarray:
-        """``[speed_low, speed_high, u_r at the start, hotel_w, power_ref_w]``, the band
-        finite (:data:`UNBOUNDED_SPEED` for none)."""
-        low = max(self.speed_low, -UNBOUNDED_SPEED)
-        high = min(self.speed_high, UNBOUNDED_SPEED)
-        return np.array([low, high, u_water_start, self.hotel_w, self.power_ref_w])
 
 
 @dataclass(frozen=True)
@@ -165,43 +148,6 @@ class OCPSolution:
     solve_s: float
 
 
-class DeadlineCallback(ca.Callback):
-    """IPOPT iteration callback: requests a stop once the armed deadline has passed."""
-
-    def __init__(self, nx: int, ng: int, np_: int) -> None:
-        ca.Callback.__init__(self)
-        self.nx, self.ng, self.np_ = nx, ng, np_
-        self.deadline = Deadline.never()
-        self.stopped = False
-        self.construct("deadline", {})
-
-    def arm(self, deadline: Deadline) -> None:
-        """Watch ``deadline`` during the next solve."""
-        self.deadline, self.stopped = deadline, False
-
-    def get_n_in(self) -> int:
-        return ca.nlpsol_n_out()
-
-    def get_n_out(self) -> int:
-        return 1
-
-    def get_name_in(self, i: int) -> str:
-        return str(ca.nlpsol_out(i))
-
-    def get_name_out(self, i: int) -> str:
-        return "ret"
-
-    def get_sparsity_in(self, i: int) -> ca.Sparsity:
-        name = ca.nlpsol_out(i)
-        sizes = {"f": 1, "x": self.nx, "lam_x": self.nx, "g": self.ng, "lam_g": self.ng,
-                 "p": self.np_, "lam_p": self.np_}
-        return ca.Sparsity.dense(sizes.get(name, 0), 1)
-
-    def eval(self, arg: list[Any]) -> list[int]:
-        self.stopped = self.stopped or self.deadline.expired()
-        return [1 if self.stopped else 0]
-
-
 @dataclass(frozen=True)
 class Constraint:
     """One row of the constraint table: ``lower <= expression <= upper`` (elementwise;
@@ -225,15 +171,6 @@ def _ramped_ode(p: VehicleParameters, current: CurrentField) -> ca.Function:
                        [ca.vertcat(auv_ode(p, current)(z[:NX], z[NX:]), r)])
 
 
-def _surge_through_water(X: Expr, current: CurrentField) -> Expr:
-    """The surge speed through the water (m/s) of each column (a vehicle state) of ``X``."""
-    if current.is_still:
-        return X[U, :]
-    x = ca.SX.sym("x", NX)
-    surge = ca.Function("surge_water", [x], [water_velocity(x, current)[0]])
-    return surge.map(X.size2())(X)
-
-
 def _constraints(shape: OCPShape, Z: Expr, rates: Expr, T: Expr,
                  par: dict[str, Expr]) -> tuple[Constraint, ...]:
     """The constraint table of the module docstring, in its order (``Z``: vehicle states
@@ -251,8 +188,8 @@ def _constraints(shape: OCPShape, Z: Expr, rates: Expr, T: Expr,
     # the rate limits hold at the nodes and at the RK4 sub-steps between them
     X = ca.horzcat(Z[:NX, :], inner[:NX, :])
     theta_rate, psi_rate = euler_rates(X[PHI, :], X[THETA, :], X[Q, :], X[R, :])
-    speed_low, speed_high = _speed_envelope(shape, T, par["terms"])
-    u_water = _surge_through_water(X, shape.current)
+    speed_low, speed_high = speed_envelope(n, shape.substeps, T, par["terms"])
+    u_water = surge_through_water(X, shape.current)
     normals, offsets, drifts = par["normals"], par["offsets"], par["drifts"]
     clear = ca.vertcat(*[ca.sum1(normals[3 * s:3 * s + 3, :] * Z[POSITION, :]) - offsets[s, :]
                          - drifts[s, :] * T for s in range(slots)])
@@ -276,23 +213,6 @@ def _constraints(shape: OCPShape, Z: Expr, rates: Expr, T: Expr,
     )
 
 
-def _sample_times(shape: OCPShape) -> np.ndarray:
-    """Times of the rate-checked samples (the nodes, then the RK4 sub-steps interval by
-    interval) in units of the interval length ``T / N``."""
-    n, m = shape.nodes, shape.substeps
-    inner = (np.arange(n)[:, None] + np.arange(1, m)[None, :] / m).ravel()
-    return np.concatenate([np.arange(n + 1.0), inner])
-
-
-def _speed_envelope(shape: OCPShape, T: Expr, terms: Expr) -> tuple[Expr, Expr]:
-    """The speed band at the rate-checked samples, widened at the start to take in the
-    start speed and closing on the band with time constant ``SPEED_TRANSIENT_S``."""
-    low, high, u0 = terms[0], terms[1], terms[2]
-    t = ca.DM(_sample_times(shape)).T * (T / shape.nodes) / SPEED_TRANSIENT_S
-    fade = (1.0 + t) * ca.exp(-t)
-    return low - ca.fmax(0.0, low - u0) * fade, high + ca.fmax(0.0, u0 - high) * fade
-
-
 def _objective(shape: OCPShape, Z: Expr, rates: Expr, T: Expr, terms: Expr) -> Expr:
     """Final time (or the energy over the reference power, s) plus the fin-change and
     fin-deflection penalties (s)."""
@@ -303,9 +223,7 @@ def _objective(shape: OCPShape, Z: Expr, rates: Expr, T: Expr, terms: Expr) -> E
                  + W_FIN * ca.sumsqr(Z[NX + RUDDER:NX + ELEVATOR + 1, :]) / scale)
     if not shape.energy:
         return T + penalties
-    power = Z[NX + THRUST, :] * _surge_through_water(Z[:NX, :], shape.current)
-    propulsive = h * (ca.sum2(power) - 0.5 * (power[0] + power[-1]))
-    return (propulsive + terms[3] * T) / terms[4] + penalties
+    return energy_cost(Z, T, shape.nodes, shape.current, terms) + penalties
 
 
 def _ipopt_options(callback: DeadlineCallback) -> dict[str, Any]:

@@ -154,15 +154,7 @@ def _noisy(seed: int) -> tuple[Disturbances, MissionResult]:
                                fallback_limit_s=FALLBACK_LIMIT_S)
 
 
-@pytest.mark.parametrize("seed", [
-    pytest.param(0, marks=pytest.mark.xfail(strict=True, reason=(
-        "measured: no LRK method repairs the conflict the noisy reports of the turned m1"
-        " show at t=115-117 s; the fallback manoeuvre returned at t=116 s (its own check"
-        " fails) pitches at 3.24 deg/s, over the 3.15 deg/s limit (3 deg/s + 5 %), and"
-        " the executed flight flies it: pitch_rate fails at t=116.8 s (true clearance"
-        " 5.8 m, goal reached)"))),
-    1,
-])
+@pytest.mark.parametrize("seed", [0, 1])
 def test_dynamic_missions_with_noisy_reports_and_a_turning_obstacle(seed: int) -> None:
     raw, _ = builtin("dynamic")
     disturbances, mission = _noisy(seed)
