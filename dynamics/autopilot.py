@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from rksp.dynamics.current import STILL_WATER, CurrentField, relative_velocity
 from rksp.dynamics.model import euler_rates
 from rksp.dynamics.parameters import VehicleParameters
 from rksp.dynamics.state import PHI, PSI, THETA, Expr, Q, R, U, V, W, Z
@@ -134,16 +135,19 @@ def autopilot(x: Expr, integrators: Expr, reference: Expr, dt: float, p: Vehicle
 
 
 def bumpless_integrators(x: np.ndarray, actuators: np.ndarray, u_cmd: float,
-                         p: VehicleParameters, gains: AutopilotGains) -> np.ndarray:
+                         p: VehicleParameters, gains: AutopilotGains,
+                         current: CurrentField = STILL_WATER) -> np.ndarray:
     """Integrator states (4) under which the autopilot, in steady tracking (zero rate
     errors) at vehicle state ``x`` and speed command ``u_cmd`` (m/s), commands the
     ``actuators`` it holds (rudder rad, elevator rad, thrust N): the bumpless start of a
     flight taken over mid-way, where empty integrators would step the fins.  The depth
-    integrator, a slow trim of the pitch reference, starts empty."""
+    integrator, a slow trim of the pitch reference, starts empty.  The autopilot senses
+    the velocity through the water in ``current``, as in the closed-loop step."""
     g = gains
     rudder, elevator, thrust = (float(a) for a in actuators)
-    i_r = (g.k_v * float(x[V]) - rudder) / g.k_ri
-    i_q = (g.k_w * float(x[W]) - elevator) / g.k_qi
+    u, v, w = (x[U], x[V], x[W]) if current.is_still else relative_velocity(x, current)
+    i_r = (g.k_v * float(v) - rudder) / g.k_ri
+    i_q = (g.k_w * float(w) - elevator) / g.k_qi
     feed_forward = -p.Xuu * u_cmd * abs(u_cmd)
-    i_u = (thrust - feed_forward - g.k_u * (u_cmd - float(x[U]))) / g.k_ui
+    i_u = (thrust - feed_forward - g.k_u * (u_cmd - float(u))) / g.k_ui
     return np.array([i_r, i_q, 0.0, i_u])

@@ -75,7 +75,8 @@ class SectionBuilder:
             s[NX:NX + 3] = plan.controls[index - 1]
             s[NX + 3:] = bumpless_integrators(plan.states[index], s[NX:NX + 3],
                                               self.problem.vehicle.cruise_speed,
-                                              self.problem.vehicle, self.sim.gains)
+                                              self.problem.vehicle, self.sim.gains,
+                                              self.problem.current)
         return s
 
     def actuators(self, plan: Trajectory, index: int) -> np.ndarray:

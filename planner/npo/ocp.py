@@ -19,7 +19,8 @@
                 u_r,j <= hi + max(0, u_r,0 - hi) fade(t_j)          speed_below; sub-steps: the
                                                                     objective's band after a start
                                                                     transient, fade(t) = (1 + t/tau)
-                                                                    exp(-t/tau), tau = 4 s)
+                                                                    exp(-t/tau), tau = 4 s; only
+                                                                    for objectives with a band)
                 n_ks . p_k - d_ks T >= b_ks                         (clearance: the half-spaces of
                                                                     rksp.planner.npo.corridor;
                                                                     d_ks != 0: a moving obstacle's)
@@ -102,7 +103,8 @@ NZ = NX + NU                         # NLP state: vehicle state and actuator pos
 class OCPShape:
     """What the cached solver depends on: vehicle, ``nodes`` N intervals, ``slots``
     half-spaces per node, ``substeps`` RK4 steps per interval, whether the cost is
-    energy (else time), and the current the vehicle flies in."""
+    energy (else time), the current the vehicle flies in, and whether the speed band
+    rows are there (objectives without a band leave them out: 2 (4N + 1) rows fewer)."""
 
     vehicle: VehicleParameters
     nodes: int
@@ -110,6 +112,7 @@ class OCPShape:
     substeps: int
     energy: bool = False
     current: CurrentField = STILL_WATER
+    speed_band: bool = True
 
 
 @dataclass(frozen=True)
@@ -198,6 +201,10 @@ def _constraints(shape: OCPShape, Z: Expr, rates: Expr, T: Expr,
     pitch = p.pitch_cmd_max - PITCH_MARGIN
     # at most half the radius: (r - GOAL_MARGIN)^2 would grow again for r < GOAL_MARGIN
     goal_margin = ca.fmin(GOAL_MARGIN, par["goal_r"] / 2)
+    band = (
+        Constraint("speed_above", ca.vec(u_water - speed_low), 0.0, np.inf),
+        Constraint("speed_below", ca.vec(speed_high - u_water), 0.0, np.inf),
+    ) if shape.speed_band else ()
     return (
         Constraint("initial_state", Z[:, 0] - ca.vertcat(par["x_start"], par["u_start"]),
                    0.0, 0.0),
@@ -205,8 +212,7 @@ def _constraints(shape: OCPShape, Z: Expr, rates: Expr, T: Expr,
         Constraint("pitch_rate", ca.vec(theta_rate), -pitch_rate, pitch_rate),
         Constraint("yaw_rate", ca.vec(psi_rate), -yaw_rate, yaw_rate),
         Constraint("pitch_between", ca.vec(inner[THETA, :]), -pitch, pitch),
-        Constraint("speed_above", ca.vec(u_water - speed_low), 0.0, np.inf),
-        Constraint("speed_below", ca.vec(speed_high - u_water), 0.0, np.inf),
+        *band,
         Constraint("clearance", ca.vec(clear), 0.0, np.inf),
         Constraint("goal", ca.dot(end_gap, end_gap) - (par["goal_r"] - goal_margin) ** 2,
                    -np.inf, 0.0),

@@ -75,8 +75,10 @@ class Refinement:
 
 def ocp_shape(problem: PlanningProblem, nodes: int) -> OCPShape:
     """The OCP shape of ``problem`` with ``nodes`` intervals (its cost: the objective's)."""
-    return OCPShape(problem.vehicle, nodes, 2 * SLOTS, SUBSTEPS,
-                    problem.objective.minimises_energy, problem.current)
+    objective = problem.objective
+    low, high = objective.speed_band(problem.vehicle)
+    return OCPShape(problem.vehicle, nodes, 2 * SLOTS, SUBSTEPS, objective.minimises_energy,
+                    problem.current, math.isfinite(low) or math.isfinite(high))
 
 
 def ocp_terms(problem: PlanningProblem) -> OCPTerms:

@@ -183,3 +183,9 @@ def test_a_passed_deadline_interrupts_ipopt() -> None:
     assert time.perf_counter() - started < 1.0
     assert solution.states.shape == (11, NX) and solution.states[0, U] == pytest.approx(
         P.cruise_speed)
+
+
+def test_objectives_without_a_speed_band_leave_its_rows_out() -> None:
+    ocp = ocp_for(OCPShape(P, 10, 3, 4, speed_band=False))
+    names = tuple(row.name for row in ocp.constraints)
+    assert names == tuple(n for n in ROWS if not n.startswith("speed_"))
