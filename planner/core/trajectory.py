@@ -2,7 +2,8 @@
 
 :func:`json_value` is the one place where a result or its figures become
 JSON: dataclasses become objects (fields in order), enums their values,
-numpy values plain numbers and lists, a trajectory the shared format's
+numpy values plain numbers and lists, a non-finite number null (JSON has
+no inf: ``min_clearance_m`` with no obstacle in reach is null), a trajectory the shared format's
 samples and waypoints their objects; a field whose metadata says
 ``json=False`` (a plot's tree, a simulator state) is left out.
 """
@@ -11,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -117,9 +119,11 @@ def json_value(value: Any) -> Any:
     if isinstance(value, enum.Enum):
         return value.value
     if isinstance(value, np.ndarray):
-        return value.tolist()
+        return json_value(value.tolist()) if value.dtype.kind == "f" else value.tolist()
     if isinstance(value, np.generic):
-        return value.item()
+        return json_value(value.item())
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
     if isinstance(value, dict):
         return {str(k): json_value(v) for k, v in value.items()}
     if isinstance(value, list | tuple):
