@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -205,13 +206,16 @@ def _unrefined(status: RefineStatus, reason: str) -> Refinement:
 
 def plan(problem: PlanningProblem, settings: RKPSettings, deadline: Deadline,
          refine: bool = True, sim: ClosedLoopSimulator | None = None,
-         refine_budget: float | None = None) -> PlanResult:
+         refine_budget: float | None = None,
+         on_first_path: Callable[[PlanResult], None] | None = None) -> PlanResult:
     """Plan with RKP within ``deadline`` and, unless ``refine`` is False, prune and refine
     the path with NPO (IPOPT capped at ``refine_budget`` s when given).
 
     The outcome is a status, never an exception: a non-EXACT RKP result is returned
     as it is (refinement ``NO_PATH``), ``refine=False`` gives RKP's path
-    (``NOT_REQUESTED``), and an unrefined plan is the pruned path.
+    (``NOT_REQUESTED``), and an unrefined plan is the pruned path.  With refinement,
+    ``on_first_path`` is called with RKP's exact path as a flyable plan (refinement
+    ``NOT_REQUESTED``) before NPO starts: the anytime answer a vehicle may start on.
     """
     started = time.perf_counter()
     sim = sim or ClosedLoopSimulator(problem.vehicle, current=problem.current)
@@ -222,6 +226,9 @@ def plan(problem: PlanningProblem, settings: RKPSettings, deadline: Deadline,
     if not refine:
         return _result(problem, rkp, started, _unrefined(RefineStatus.NOT_REQUESTED,
                                                 "the caller asked for no refinement"))
+    if on_first_path is not None:
+        on_first_path(_result(problem, rkp, started, _unrefined(
+            RefineStatus.NOT_REQUESTED, "the first path, before NPO")))
     path, prune_stats = prune(problem, rkp.trajectory, rkp.waypoints, deadline)
     warm, waypoints = _as_plan(path, sim.dt)
     u_start = sim.initial_state(problem.start_state)[NX:NX + 3]

@@ -162,3 +162,19 @@ def test_the_budget_covers_the_whole_call(budget: float, sim: ClosedLoopSimulato
     if budget <= 2.0:
         assert result.refinement is not RefineStatus.REFINED   # a maze is not refined in 2 s
     assert result.stats.timings.total_s <= budget + margin
+
+
+def test_the_first_path_is_handed_on_before_the_refinement(
+        problem: PlanningProblem, sim: ClosedLoopSimulator, refined: PlanResult) -> None:
+    first: list[PlanResult] = []
+    result = plan(problem, SETTINGS, Deadline.after(30.0), sim=sim, on_first_path=first.append)
+    assert len(first) == 1
+    early = first[0]
+    assert early.status is PlanStatus.EXACT
+    assert early.refinement is RefineStatus.NOT_REQUESTED
+    assert early.trajectory is not None and early.stats.flyability is not None
+    assert early.stats.flyability.passed
+    assert_shared_format(early, refined)
+    # the same RKP path the final plan was refined from
+    assert early.stats.rkp_path == result.stats.rkp_path
+    assert result.refinement is RefineStatus.REFINED
