@@ -18,7 +18,9 @@ from rksp.planner.core.objective import (
 )
 from rksp.planner.core.outcome import PlanStatus, RefineStatus, Rejection
 from rksp.planner.core.problem import PlanningProblem, build_problem
-from rksp.planner.core.scenario import builtin_scenario
+from rksp.planner.core.scenario import builtin_scenario, parse_obstacle
+from rksp.planner.lrk.replanner import Replanner
+from rksp.planner.lrk.update import ObstacleUpdate
 from rksp.planner.pipeline import PlanResult, plan
 from rksp.planner.rkp.planner import RKPSettings
 
@@ -128,3 +130,20 @@ def test_the_problem_vehicle_flies_the_planning_speed() -> None:
     assert capped.vehicle.cruise_speed == 1.0
     assert _problem(Objective(ObjectiveKind.MIN_TIME, 2.0)).vehicle.cruise_speed == \
         pytest.approx(1.5433333333333332)
+
+
+def test_lrk_sections_fly_the_requested_speed() -> None:
+    result = planned("cruise", 1.3)
+    assert result.trajectory is not None
+    problem = _problem(Objective(ObjectiveKind.CRUISE, 1.3))
+    k = int(np.searchsorted(result.trajectory.t, 150.0))
+    blocker = {"id": "new", "type": "sphere", "radius": 10.0,
+               "center": result.trajectory.states[k, :3].tolist()}
+    update = ObstacleUpdate(static=(parse_obstacle(blocker, "new"),))
+    repaired = Replanner(problem, budget=5.0, refine=False).replan(result.trajectory, 1, 80.0,
+                                                                   update)
+    assert repaired.stats.section_t is not None, repaired.tried
+    start, end = repaired.stats.section_t
+    inside = (repaired.trajectory.t >= start + 10.0) & (repaired.trajectory.t <= end)
+    surge = repaired.trajectory.water_velocity[inside, 0]
+    assert inside.any() and np.all(np.abs(surge / 1.3 - 1.0) <= 0.03), (surge.min(), surge.max())
