@@ -7,6 +7,8 @@
   [--objective cruise|min_time|min_energy] [--speed M_S] [--arrive-by S]
   [-o plan.json] [--plot plan.png]``: plan with RKP and refine with NPO;
   exit 0 on EXACT, 1 when the goal was not reached, 2 on invalid input.
+- ``rksp serve [--host H] [--port P]``: the REST service
+  (:mod:`rksp.service.app`), settings from the ``RKSP_*`` variables.
 - ``rksp simulate SCENARIO.json [--seed N] [--replan-budget S] [--no-refine]
   [--objective ...] [--speed M_S] [-o run.json] [--plot run.png]``: fly the
   mission with sensing and LRK re-planning; exit 0 when the goal is reached.
@@ -199,6 +201,24 @@ def _replan_line(r: ReplanRecord) -> str:
     return line
 
 
+def _serve(args: argparse.Namespace) -> int:
+    import uvicorn
+
+    try:
+        from rksp.service.app import create_app
+    except ImportError as err:
+        return _fail(f"rksp serve needs the rksp-client distribution (the wire types):"
+                     f" pip install ./clients ({err})")
+    from rksp.service.settings import Settings, SettingsError
+
+    try:
+        settings = Settings.from_env()
+    except SettingsError as err:
+        return _fail(str(err))
+    uvicorn.run(create_app(settings), host=args.host, port=args.port, log_level="info")
+    return EXIT_OK
+
+
 def _scenario_arguments(command: argparse.ArgumentParser, output: str) -> None:
     """The scenario, seed, JSON output and plot arguments shared by plan and simulate."""
     command.add_argument("scenario", help="scenario JSON file (docs/scenario-format.md), or the"
@@ -246,6 +266,10 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--no-refine", action="store_true",
                      help="fly the unrefined RKP plan (cruise speed)")
     sim.set_defaults(handler=_simulate)
+    serve = sub.add_parser("serve", help="run the REST service (settings from RKSP_* variables)")
+    serve.add_argument("--host", default="127.0.0.1", help="address to listen on")
+    serve.add_argument("--port", type=int, default=8000, help="port (default 8000)")
+    serve.set_defaults(handler=_serve)
     return parser
 
 

@@ -3,10 +3,28 @@
 A distribution of its own (``rksp-client``), depending on httpx and pydantic
 and on nothing of the planner, so that a vehicle's mission software can talk
 to a planner server without installing CasADi, FCL or the vehicle model.
-The typed client (``PlannerClient``, ``AsyncPlannerClient``) is built on the
-REST API; until then this package holds its version only.
+The wire types of the REST API (:mod:`rksp_client.types`, shared with the
+server) are here; the typed client (``PlannerClient``,
+``AsyncPlannerClient``) is built on them.
 """
+
+from rksp_client.types import (
+    ErrorBody,
+    ErrorDetail,
+    Plan,
+    PlanAccepted,
+    PlanOptions,
+    PlanRequest,
+    ReplanRequest,
+    ReplanResponse,
+    Sample,
+    Scenario,
+    VehicleState,
+    Waypoint,
+)
 
 __version__ = "0.1.0"
 
-__all__ = ["__version__"]
+__all__ = ["ErrorBody", "ErrorDetail", "Plan", "PlanAccepted", "PlanOptions", "PlanRequest",
+           "ReplanRequest", "ReplanResponse", "Sample", "Scenario", "VehicleState", "Waypoint",
+           "__version__"]

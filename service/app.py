@@ -1,0 +1,103 @@
+"""The REST service: ``create_app(settings)`` builds the FastAPI application.
+
+The app owns, for its lifetime (FastAPI's lifespan), a session store
+connection (:func:`rksp.service.store.open_store`) and the embedded runner's
+warm worker pools (:class:`rksp.service.runner.Runner`); the routers
+(:mod:`rksp.service.routes`) reach them through dependencies, never through
+module globals.  Every request gets an ``X-Request-ID``; a body over
+``max_body_bytes`` is refused 413 before it is read.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import AsyncIterator, Awaitable, Callable
+from contextlib import asynccontextmanager
+from dataclasses import dataclass
+from typing import Annotated
+
+from fastapi import Depends, FastAPI, Request, Response
+from fastapi.concurrency import run_in_threadpool
+
+from rksp.service.errors import ApiError, error_response, install_handlers, request_id
+from rksp.service.runner import Runner
+from rksp.service.settings import Settings
+from rksp.service.store import SessionStore, open_store
+
+
+@dataclass
+class ServiceState:
+    """What the routers need: the settings, the store, the runner, and the workers'
+    warm-up times (s)."""
+
+    settings: Settings
+    store: SessionStore
+    runner: Runner
+    warm_up_s: list[float]
+
+
+def state_of(request: Request) -> ServiceState:
+    """Dependency: the running service's state."""
+    state: ServiceState = request.app.state.rksp
+    return state
+
+
+def owner_of(request: Request) -> str:
+    """Dependency: the caller's id (a digest of its API key; "" when keys are off), or
+    401 ``UNAUTHORIZED``.  The key comes as ``Authorization: Bearer KEY`` or
+    ``X-API-Key: KEY``."""
+    keys = state_of(request).settings.api_keys
+    if not keys:
+        return ""
+    header = request.headers.get("authorization", "")
+    key = header[7:].strip() if header.lower().startswith("bearer ") else ""
+    key = key or request.headers.get("x-api-key", "").strip()
+    if key not in keys:
+        raise ApiError(401, "UNAUTHORIZED", "a valid API key is required"
+                       " (Authorization: Bearer KEY)")
+    return hashlib.sha256(key.encode()).hexdigest()[:16]
+
+
+#: dependencies of the routers
+State = Annotated[ServiceState, Depends(state_of)]
+Owner = Annotated[str, Depends(owner_of)]
+
+
+def create_app(settings: Settings) -> FastAPI:
+    """The service application for ``settings`` (see :mod:`rksp.service.settings`)."""
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        settings.data_dir.mkdir(parents=True, exist_ok=True)
+        store = open_store(settings.data_dir, settings.redis_url, settings.session_ttl_s)
+        runner = Runner(settings)
+        warm = await run_in_threadpool(runner.warm)
+        app.state.rksp = ServiceState(settings, store, runner, warm)
+        try:
+            yield
+        finally:
+            runner.close()
+            store.close()
+
+    app = FastAPI(title="rksp", version="0.1.0", lifespan=lifespan,
+                  description="Kinodynamic trajectory planning for AUVs: plan, then re-plan"
+                  " around what the sonar sees (RKSP: RKP + NPO + LRK).")
+    install_handlers(app)
+
+    @app.middleware("http")
+    async def limits(request: Request,
+                     call_next: Callable[[Request], Awaitable[Response]]) -> Response:
+        rid = request_id(request)
+        length = request.headers.get("content-length")
+        if length is not None and length.isdigit() and int(length) > settings.max_body_bytes:
+            return error_response(request, 413, "PAYLOAD_TOO_LARGE",
+                                  f"the body is {int(length)} bytes; at most"
+                                  f" {settings.max_body_bytes} are accepted", "body")
+        response = await call_next(request)
+        response.headers["X-Request-ID"] = rid
+        return response
+
+    from rksp.service.routes import router
+
+    app.include_router(router)
+    return app

@@ -1,0 +1,218 @@
+"""What the planning worker processes run: whole plans and re-plans, against the store.
+
+The API never plans on its event loop: it hands a job to a worker process
+(:mod:`rksp.service.runner`), which opens its own connection to the session
+store (:func:`init_worker`), warms the compiled model once (:func:`warm_up`),
+and then, per job:
+
+- :func:`run_plan`: RKP, then NPO, under the request's budget (capped by the
+  server's); the first flyable RKP path is stored as version 1 as soon as it
+  exists (the anytime answer), the refined plan as version 2 (only if no
+  re-plan has made a newer version in between: compare-and-set);
+- :func:`run_replan`: LRK on the version the request names, the repaired
+  plan stored as the next version by compare-and-set, so of two concurrent
+  re-plans of one version exactly one wins; a worker keeps the re-planner of
+  its recent sessions warm (its section solvers are built once).
+"""
+
+from __future__ import annotations
+
+import time
+from collections import OrderedDict
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from rksp.dynamics.simulator import ClosedLoopSimulator
+from rksp.dynamics.tracking import warm_up_tracker
+from rksp.planner.core.deadline import Deadline
+from rksp.planner.core.outcome import Rejection, ReplanStatus
+from rksp.planner.core.problem import PlanningProblem
+from rksp.planner.lrk.replanner import Replanner
+from rksp.planner.pipeline import PlanResult, plan
+from rksp.planner.rkp.planner import RKPSettings
+from rksp.service.convert import changes_json, obstacle_update, problem_of, replan_response
+from rksp.service.store import PlanRecord, SessionStore, open_store
+from rksp_client.types import PlanRequest, ReplanRequest
+
+#: re-planners a worker keeps warm, most recently used first
+WARM_SESSIONS = 8
+
+
+class JobError(Exception):
+    """A job that cannot be done as asked: ``code`` (an error code of the wire types),
+    ``message``, and the request ``field`` it concerns."""
+
+    def __init__(self, code: str, message: str, field: str | None = None) -> None:
+        super().__init__(message)
+        self.code, self.message, self.field = code, message, field
+
+    def __reduce__(self) -> tuple[type[JobError], tuple[str, str, str | None]]:
+        # raised in a worker process, re-raised in the server: pickled with its fields
+        return (JobError, (self.code, self.message, self.field))
+
+
+@dataclass
+class WorkerState:
+    """A worker process's store and warm re-planners."""
+
+    store: SessionStore | None = None
+    replanners: OrderedDict[str, Replanner] = field(default_factory=OrderedDict)
+    warm_s: float | None = None
+
+
+_WORKER = WorkerState()
+
+
+def init_worker(data_dir: str, redis_url: str | None, ttl_s: float) -> None:
+    """Process initialiser: open the store and warm the compiled model."""
+    from pathlib import Path
+
+    _WORKER.store = open_store(Path(data_dir), redis_url, ttl_s)
+    _WORKER.warm_s = warm_up()
+
+
+def warm_up() -> float:
+    """Load (compiling once per machine) the closed-loop step, its rollouts and the
+    tracker of the default vehicle; the wall time it took (s)."""
+    started = time.perf_counter()
+    sim = ClosedLoopSimulator()
+    x0 = np.zeros(12)
+    x0[2], x0[6] = 10.0, sim.params.cruise_speed
+    sim.rollout(sim.initial_state(x0), np.array([0.0, 10.0, sim.params.cruise_speed]), 10)
+    warm_up_tracker(sim.params, sim.dt)
+    return time.perf_counter() - started
+
+
+def worker_warm_s() -> float | None:
+    """How long this worker's warm-up took (s; None before it ran)."""
+    return _WORKER.warm_s
+
+
+def _store() -> SessionStore:
+    if _WORKER.store is None:
+        raise RuntimeError("the worker's store is not open (init_worker did not run)")
+    return _WORKER.store
+
+
+def plan_record(plan_id: str, owner: str, version: int, result: PlanResult,
+                scenario: dict[str, Any], options: dict[str, Any],
+                updates: list[dict[str, Any]] | None = None) -> PlanRecord:
+    """A planning result as a stored version."""
+    trajectory = result.trajectory
+    payload = result.to_json()
+    now = time.time()
+    return PlanRecord(
+        plan_id=plan_id, owner=owner, version=version, status=result.status.value,
+        refinement=result.refinement.value, message=result.message,
+        t=trajectory.t if trajectory is not None else np.zeros(0),
+        states=trajectory.states if trajectory is not None else np.zeros((0, 12)),
+        controls=trajectory.controls if trajectory is not None else np.zeros((0, 3)),
+        velocity_water=None if trajectory is None else trajectory.velocity_water,
+        waypoints=payload["waypoints"], stats=payload["stats"], scenario=scenario,
+        options=options, updates=updates or [], created_s=now, updated_s=now)
+
+
+def rejected_record(plan_id: str, owner: str, rejection: Rejection,
+                    scenario: dict[str, Any], options: dict[str, Any]) -> PlanRecord:
+    """A request the planner rejected (``INVALID_*``), stored so ``GET`` shows why."""
+    status = rejection.status.value if rejection.status is not None else "INVALID_PROBLEM"
+    now = time.time()
+    return PlanRecord(plan_id=plan_id, owner=owner, version=1, status=status,
+                      refinement="NO_PATH", message=rejection.message, t=np.zeros(0),
+                      states=np.zeros((0, 12)), controls=np.zeros((0, 3)),
+                      velocity_water=None, stats={"field": rejection.field},
+                      scenario=scenario, options=options, created_s=now, updated_s=now)
+
+
+def problem_from(scenario: dict[str, Any], options: dict[str, Any]
+                 ) -> PlanningProblem | Rejection:
+    """The planning problem of a stored scenario and its options (objective, speed,
+    arrival deadline), through the wire's own conversion."""
+    return problem_of(PlanRequest.model_validate({**scenario, "options": options}))
+
+
+def run_plan(plan_id: str, owner: str, scenario: dict[str, Any], options: dict[str, Any],
+             budget_s: float) -> str:
+    """Plan the scenario within ``budget_s`` s, storing the first path (version 1) and
+    the refined plan (version 2), or the rejection; the final plan status."""
+    store = _store()
+    problem = problem_from(scenario, options)
+    if isinstance(problem, Rejection):
+        record = rejected_record(plan_id, owner, problem, scenario, options)
+        store.create(record)
+        return record.status
+    first: list[PlanRecord] = []
+
+    def keep_first(result: PlanResult) -> None:
+        record = plan_record(plan_id, owner, 1, result, scenario, options)
+        store.create(record)
+        first.append(record)
+
+    refine = bool(options.get("refine", True))
+    result = plan(problem, RKPSettings(seed=int(options.get("seed", 0))),
+                  Deadline.after(budget_s), refine=refine,
+                  on_first_path=keep_first if refine else None)
+    if first:
+        # a re-plan of the first path may have made version 2 already: then it stands
+        store.compare_and_set(plan_id, 1, plan_record(plan_id, owner, 2, result, scenario,
+                                                      options))
+    else:
+        store.create(plan_record(plan_id, owner, 1, result, scenario, options))
+    return result.status.value
+
+
+def replanner_for(plan_id: str, problem: PlanningProblem, budget_s: float) -> Replanner:
+    """The warm re-planner of a session (built on first use, kept for
+    ``WARM_SESSIONS`` sessions)."""
+    cached = _WORKER.replanners.get(plan_id)
+    if cached is not None:
+        _WORKER.replanners.move_to_end(plan_id)
+        return cached
+    replanner = Replanner(problem, budget=budget_s)
+    _WORKER.replanners[plan_id] = replanner
+    while len(_WORKER.replanners) > WARM_SESSIONS:
+        _WORKER.replanners.popitem(last=False)
+    return replanner
+
+
+def run_replan(owner: str, request: dict[str, Any], budget_s: float) -> dict[str, Any]:
+    """Re-plan the version ``request`` names (see the module docstring): the wire's
+    re-plan response as JSON (the plan from the re-planning start on), or ``JobError``
+    (``NOT_FOUND``, ``VERSION_CONFLICT``, ``INVALID_REQUEST``)."""
+    store = _store()
+    call = ReplanRequest.model_validate(request)
+    record = store.get(call.plan_id)
+    if record is None or record.owner != owner:
+        raise JobError("NOT_FOUND", f"no plan {call.plan_id!r}", "plan_id")
+    if record.version != call.version:
+        raise JobError("VERSION_CONFLICT", f"version {call.version} is stale: the plan is at"
+                       f" version {record.version}", "version")
+    if len(record.t) < 2:
+        raise JobError("INVALID_REQUEST", f"plan {call.plan_id!r} has no trajectory to"
+                       f" re-plan ({record.status})", "plan_id")
+    problem = problem_from(record.scenario, record.options)
+    if isinstance(problem, Rejection):
+        raise JobError("INVALID_REQUEST", problem.message, "plan_id")
+    update = obstacle_update(call, record.updates,
+                             [ob.id for ob in problem.scenario.obstacles])
+    if isinstance(update, Rejection):
+        raise JobError("INVALID_REQUEST", update.reason, update.field)
+    result = replanner_for(call.plan_id, problem, budget_s).replan(
+        record.trajectory, call.version, call.t, update, Deadline.after(budget_s))
+    answer = replan_response(call.plan_id, result, call.t)
+    if result.status is not ReplanStatus.STILL_VALID:
+        new = PlanRecord(
+            plan_id=call.plan_id, owner=owner, version=result.version,
+            status=record.status, refinement=record.refinement,
+            message=f"{result.status.value} at t={call.t:g} s", t=result.trajectory.t,
+            states=result.trajectory.states, controls=result.trajectory.controls,
+            velocity_water=result.trajectory.velocity_water, waypoints=[],
+            stats={**record.stats, "replan": answer.stats}, scenario=record.scenario,
+            options=record.options, updates=[*record.updates, changes_json(call)],
+            created_s=record.created_s, updated_s=time.time())
+        if not store.compare_and_set(call.plan_id, call.version, new):
+            raise JobError("VERSION_CONFLICT", f"version {call.version} was re-planned by"
+                           " another call meanwhile", "version")
+    return answer.model_dump(mode="json")

@@ -1,0 +1,148 @@
+"""The service's endpoints: thin handlers over the store and the runner.
+
+- ``POST /plan``: queue the plan; 200 with the plan if it is done within the
+  request's ``wait_s``, else 202 with ``Location: /plans/{id}`` and
+  ``Retry-After``;
+- ``GET /plans/{id}[?version=N]``: a stored version (default the latest; 202
+  while no version exists yet), with ``X-Plan-State: running|done``;
+- ``POST /replan``: LRK on the named version; 409 ``VERSION_CONFLICT`` when it
+  is not the latest;
+- ``GET /livez``, ``GET /readyz``, ``GET /metrics``.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import uuid
+from typing import Annotated, Any
+
+from fastapi import APIRouter, Query, Request
+from fastapi.concurrency import run_in_threadpool
+from fastapi.responses import JSONResponse, PlainTextResponse
+
+from rksp.service.app import Owner, ServiceState, State
+from rksp.service.convert import scenario_dict
+from rksp.service.errors import ApiError
+from rksp.service.jobs import JobError
+from rksp.service.runner import QueueFullError
+from rksp.service.store import PlanRecord
+from rksp_client.types import (
+    ErrorBody,
+    Plan,
+    PlanAccepted,
+    PlanRequest,
+    ReplanRequest,
+    ReplanResponse,
+)
+
+router = APIRouter()
+ERRORS: dict[int | str, dict[str, Any]] = {
+    code: {"model": ErrorBody} for code in (401, 404, 409, 413, 422, 503)}
+JOB_ERRORS = {"NOT_FOUND": 404, "VERSION_CONFLICT": 409, "INVALID_REQUEST": 422,
+              "UNAUTHORIZED": 401}
+
+
+def plan_body(record: PlanRecord) -> dict[str, Any]:
+    """A stored version as the wire's :class:`Plan`."""
+    return {"plan_id": record.plan_id, "version": record.version, "status": record.status,
+            "refinement": record.refinement, "message": record.message,
+            "trajectory": record.trajectory.to_samples(), "waypoints": record.waypoints,
+            "stats": record.stats}
+
+
+async def _record(state: ServiceState, plan_id: str, owner: str,
+                  version: int | None = None) -> PlanRecord | None:
+    record = await run_in_threadpool(state.store.get, plan_id, version)
+    if record is not None and record.owner != owner:
+        return None          # another key's plan is not there for this caller
+    return record
+
+
+def _accepted(plan_id: str, status: str, retry_after: int) -> JSONResponse:
+    location = f"/plans/{plan_id}"
+    body = PlanAccepted.model_validate({"plan_id": plan_id, "status": status,
+                                        "location": location})
+    return JSONResponse(body.model_dump(), status_code=202,
+                        headers={"Location": location, "Retry-After": str(retry_after),
+                                 "X-Plan-State": "running"})
+
+
+@router.post("/plan", response_model=Plan, status_code=200, responses={
+    202: {"model": PlanAccepted}, **ERRORS})
+async def post_plan(body: PlanRequest, state: State,
+                    owner: Owner) -> JSONResponse:
+    """Plan a scenario (the shared format plus ``options``); see the module docstring."""
+    plan_id = uuid.uuid4().hex
+    options = body.options.model_dump()
+    try:
+        job = state.runner.submit_plan(plan_id, owner, scenario_dict(body), options)
+    except QueueFullError as err:
+        raise ApiError(503, "OVERLOADED", str(err),
+                       headers={"Retry-After": str(err.retry_after_s)}) from None
+    try:
+        await asyncio.wait_for(asyncio.shield(asyncio.wrap_future(job.future)),
+                               timeout=body.options.wait_s)
+    except TimeoutError:
+        return _accepted(plan_id, "RUNNING", 1)
+    record = await _record(state, plan_id, owner)
+    if record is None:
+        raise ApiError(500, "INTERNAL", "the plan finished but its record is missing")
+    return JSONResponse(plan_body(record), headers={"X-Plan-State": "done"})
+
+
+@router.get("/plans/{plan_id}", response_model=Plan, responses={
+    202: {"model": PlanAccepted}, **ERRORS})
+async def get_plan(plan_id: str, state: State, owner: Owner,
+                   version: Annotated[int | None, Query(ge=1)] = None) -> JSONResponse:
+    """A version of a plan (default the latest)."""
+    record = await _record(state, plan_id, owner, version)
+    job = state.runner.job(plan_id)
+    running = job is not None and job.owner == owner and not job.future.done()
+    if record is None:
+        if running and version is None:
+            return _accepted(plan_id, "RUNNING", 1)
+        what = f"version {version} of plan" if version is not None else "plan"
+        raise ApiError(404, "NOT_FOUND", f"no {what} {plan_id!r}", "plan_id")
+    return JSONResponse(plan_body(record),
+                        headers={"X-Plan-State": "running" if running else "done"})
+
+
+@router.post("/replan", response_model=ReplanResponse, responses=ERRORS)
+async def post_replan(body: ReplanRequest, state: State,
+                      owner: Owner) -> JSONResponse:
+    """Re-plan a version of a plan around new obstacles; see the module docstring."""
+    future = state.runner.submit_replan(owner, body.model_dump(), state.settings.replan_budget_s)
+    try:
+        answer = await asyncio.wrap_future(future)
+    except JobError as err:
+        raise ApiError(JOB_ERRORS.get(err.code, 422), err.code, err.message, err.field) from None
+    return JSONResponse(answer)
+
+
+@router.get("/livez")
+async def livez() -> dict[str, str]:
+    """The process answers."""
+    return {"status": "ok"}
+
+
+@router.get("/readyz")
+async def readyz(state: State) -> JSONResponse:
+    """The store answers and the workers are warm."""
+    store_ok = await run_in_threadpool(state.store.ping)
+    ready = store_ok and bool(state.warm_up_s)
+    return JSONResponse({"status": "ready" if ready else "not ready", "store": store_ok,
+                         "workers_warm_s": [round(w, 3) for w in state.warm_up_s]},
+                        status_code=200 if ready else 503)
+
+
+@router.get("/metrics", response_class=PlainTextResponse)
+async def metrics(request: Request, state: State) -> str:
+    """Prometheus text format: queue depth and worker warm-up."""
+    lines = ["# HELP rksp_queue_depth Plans waiting or running.",
+             "# TYPE rksp_queue_depth gauge",
+             f"rksp_queue_depth {state.runner.queue_depth()}",
+             "# HELP rksp_worker_warm_up_seconds Warm-up time of each worker process.",
+             "# TYPE rksp_worker_warm_up_seconds gauge"]
+    lines += [f'rksp_worker_warm_up_seconds{{worker="{i}"}} {w:.3f}'
+              for i, w in enumerate(state.warm_up_s)]
+    return "\n".join(lines) + "\n"

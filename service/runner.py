@@ -1,0 +1,106 @@
+"""The embedded execution: bounded pools of warm worker processes inside the server.
+
+Plans run in a pool of ``settings.workers`` processes; re-plans in a pool of
+their own (one process), so a re-plan never waits behind a 30 s plan:
+latency decides where re-plans run.  Each process opens the session store
+and warms the compiled model when it starts (:func:`rksp.service.jobs.
+init_worker`); the processes are spawned, not forked, so none inherits the
+server's threads or sockets.  At most ``settings.queue_limit`` plans wait or
+run; one more is refused (:class:`QueueFullError`, answered 503 with
+``Retry-After``).  The deadline is enforced inside the work (the planner's
+own budget, capped by ``settings.max_budget_s``).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import threading
+import time
+from concurrent.futures import Future, ProcessPoolExecutor
+from dataclasses import dataclass
+from typing import Any
+
+from rksp.service import jobs
+from rksp.service.settings import Settings
+
+
+class QueueFullError(Exception):
+    """The planning queue is full; retry after ``retry_after_s`` s."""
+
+    def __init__(self, retry_after_s: int) -> None:
+        super().__init__(f"the planning queue is full; retry after {retry_after_s} s")
+        self.retry_after_s = retry_after_s
+
+
+@dataclass
+class Job:
+    """A plan job as the API process sees it."""
+
+    plan_id: str
+    owner: str
+    future: Future[str]
+    submitted_s: float
+
+
+class Runner:
+    """The pools, the table of plan jobs, and their bound."""
+
+    def __init__(self, settings: Settings) -> None:
+        self.settings = settings
+        context = multiprocessing.get_context("spawn")
+        init_args = (str(settings.data_dir), settings.redis_url, settings.session_ttl_s)
+        self._plans = ProcessPoolExecutor(settings.workers, mp_context=context,
+                                          initializer=jobs.init_worker, initargs=init_args)
+        self._replans = ProcessPoolExecutor(1, mp_context=context,
+                                            initializer=jobs.init_worker, initargs=init_args)
+        self._jobs: dict[str, Job] = {}
+        self._lock = threading.Lock()
+        self.started_s = time.time()
+
+    def warm(self) -> list[float]:
+        """Start every worker process and wait for its warm-up; their warm-up times (s)."""
+        futures = [self._plans.submit(jobs.worker_warm_s) for _ in range(self.settings.workers)]
+        futures.append(self._replans.submit(jobs.worker_warm_s))
+        return [f.result() or 0.0 for f in futures]
+
+    def queue_depth(self) -> int:
+        """Plans waiting or running."""
+        with self._lock:
+            return sum(not job.future.done() for job in self._jobs.values())
+
+    def submit_plan(self, plan_id: str, owner: str, scenario: dict[str, Any],
+                    options: dict[str, Any]) -> Job:
+        """Queue a plan (``QueueFullError`` when ``queue_limit`` plans are in flight)."""
+        budget = min(float(options.get("time_budget_s", 30.0)), self.settings.max_budget_s)
+        with self._lock:
+            if sum(not j.future.done() for j in self._jobs.values()) >= self.settings.queue_limit:
+                raise QueueFullError(max(1, round(budget)))
+            future = self._plans.submit(jobs.run_plan, plan_id, owner, scenario, options,
+                                        budget)
+            job = Job(plan_id, owner, future, time.time())
+            self._jobs[plan_id] = job
+            self._forget_finished()
+        return job
+
+    def job(self, plan_id: str) -> Job | None:
+        """The plan job of ``plan_id`` this process ran (None: none, or long finished)."""
+        with self._lock:
+            return self._jobs.get(plan_id)
+
+    def submit_replan(self, owner: str, request: dict[str, Any],
+                      budget_s: float) -> Future[dict[str, Any]]:
+        """Run a re-plan in the re-planning worker: the future of its answer (which
+        raises the job's :class:`rksp.service.jobs.JobError`)."""
+        return self._replans.submit(jobs.run_replan, owner, request, budget_s)
+
+    def _forget_finished(self, keep: int = 1000) -> None:
+        if len(self._jobs) <= keep:
+            return
+        for plan_id in [p for p, j in self._jobs.items() if j.future.done()][:len(self._jobs)
+                                                                               - keep]:
+            del self._jobs[plan_id]
+
+    def close(self) -> None:
+        """Stop the pools (running jobs are cancelled with their processes)."""
+        self._plans.shutdown(wait=False, cancel_futures=True)
+        self._replans.shutdown(wait=False, cancel_futures=True)

@@ -1,0 +1,95 @@
+"""The service's settings: every ``RKSP_*`` environment variable, read in one place.
+
+:meth:`Settings.from_env` is called by whoever starts the service (``rksp
+serve``, a test), never at import time; :func:`rksp.service.app.create_app`
+takes the result.  A malformed value raises :class:`SettingsError` naming the
+variable and the reason, before anything starts.
+
+| variable | meaning | default |
+|---|---|---|
+| ``RKSP_DATA_DIR`` | where the embedded store keeps its SQLite file | ``./rksp-data`` |
+| ``RKSP_REDIS_URL`` | a Redis URL: sessions in Redis instead of SQLite | none |
+| ``RKSP_API_KEYS`` | comma-separated API keys; none: no keys asked for | none |
+| ``RKSP_WORKERS`` | planning worker processes of the embedded pool | 2 |
+| ``RKSP_QUEUE_LIMIT`` | planning jobs waiting or running before 503 | 8 |
+| ``RKSP_MAX_BUDGET_S`` | the largest ``time_budget_s`` a request gets (s) | 120 |
+| ``RKSP_MAX_BODY_BYTES`` | the largest request body (bytes) | 20,000,000 |
+| ``RKSP_SESSION_TTL_S`` | how long an untouched session is kept in Redis (s) | 86,400 |
+| ``RKSP_REPLAN_BUDGET_S`` | the wall-time budget of one re-plan (s) | 2 |
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+
+class SettingsError(ValueError):
+    """An ``RKSP_*`` variable has a value the service cannot use."""
+
+    def __init__(self, variable: str, reason: str) -> None:
+        super().__init__(f"{variable}: {reason}")
+        self.variable = variable
+        self.reason = reason
+
+
+@dataclass(frozen=True)
+class Settings:
+    """What the service runs with (see the module docstring for each field's variable)."""
+
+    data_dir: Path = Path("rksp-data")
+    redis_url: str | None = None
+    api_keys: frozenset[str] = field(default_factory=frozenset)
+    workers: int = 2
+    queue_limit: int = 8
+    max_budget_s: float = 120.0
+    max_body_bytes: int = 20_000_000
+    session_ttl_s: float = 86_400.0
+    replan_budget_s: float = 2.0
+
+    @classmethod
+    def from_env(cls, env: Mapping[str, str] | None = None) -> Settings:
+        """The settings of ``env`` (default ``os.environ``); absent variables keep their
+        defaults."""
+        env = os.environ if env is None else env
+        keys = env.get("RKSP_API_KEYS", "")
+        return cls(
+            data_dir=Path(env.get("RKSP_DATA_DIR", "rksp-data")),
+            redis_url=env.get("RKSP_REDIS_URL") or None,
+            api_keys=frozenset(k.strip() for k in keys.split(",") if k.strip()),
+            workers=_integer(env, "RKSP_WORKERS", 2, 1, 64),
+            queue_limit=_integer(env, "RKSP_QUEUE_LIMIT", 8, 1, 10_000),
+            max_budget_s=_seconds(env, "RKSP_MAX_BUDGET_S", 120.0),
+            max_body_bytes=_integer(env, "RKSP_MAX_BODY_BYTES", 20_000_000, 1_000, 10**9),
+            session_ttl_s=_seconds(env, "RKSP_SESSION_TTL_S", 86_400.0),
+            replan_budget_s=_seconds(env, "RKSP_REPLAN_BUDGET_S", 2.0),
+        )
+
+
+def _integer(env: Mapping[str, str], name: str, default: int, low: int, high: int) -> int:
+    text = env.get(name)
+    if text is None or not text.strip():
+        return default
+    try:
+        value = int(text)
+    except ValueError:
+        raise SettingsError(name, f"must be an integer, got {text!r}") from None
+    if not low <= value <= high:
+        raise SettingsError(name, f"must be in [{low}, {high}], got {value}")
+    return value
+
+
+def _seconds(env: Mapping[str, str], name: str, default: float) -> float:
+    text = env.get(name)
+    if text is None or not text.strip():
+        return default
+    try:
+        value = float(text)
+    except ValueError:
+        raise SettingsError(name, f"must be a number of seconds, got {text!r}") from None
+    if not math.isfinite(value) or value <= 0.0:
+        raise SettingsError(name, f"must be a positive finite number of seconds, got {text!r}")
+    return value

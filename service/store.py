@@ -1,0 +1,294 @@
+"""Plan sessions of the REST service: the record, its compact encoding, the store interface.
+
+A vehicle's plan lives as a *session*: one :class:`PlanRecord` per plan version,
+version 1 from ``/plan``, each re-plan the next.  A store keeps the latest
+``keep_versions`` versions of every plan and hands out whole records; what a
+record holds is everything a re-plan needs (the scenario, the options, the
+cumulative obstacle updates and the current trajectory), so any API replica or
+worker process can pick a session up.
+
+Two stores implement :class:`SessionStore`: :class:`~rksp.service.store_sqlite.SQLiteStore`
+(embedded, one file in the data directory, survives restarts) and
+:class:`~rksp.service.store_redis.RedisStore` (shared by replicas); in both a plan
+expires ``ttl_s`` after its last write.  :func:`open_store` picks one.
+
+Encoding (:func:`encode`, :func:`decode`): a 4-byte magic ``RKS1``, then one zlib
+stream of a 4-byte little-endian header length, a JSON header (the scalar fields,
+waypoints, stats, scenario, options, updates, and each array's shape) and the
+arrays as raw little-endian float64, each in column-major order with its bytes
+regrouped by significance (byte shuffle: the exponent bytes of a column compress
+well, the low mantissa bytes do not).  Measured: a refined plan (the demo's
+``open-water``) takes 106 bytes a sample with ``velocity_water``, 90 without (raw
+float64: 152 and 128; its JSON samples: 535); a synthetic 20,000-sample plan with
+``velocity_water`` encodes to 1.99 MB against 10.5 MB of JSON text (0.19), in
+about 50 ms, and decodes in about 10 ms (``tests/service/test_store.py`` bounds
+the size).  Arrays round-trip bit-exact.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import struct
+import zlib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from rksp.planner.core.trajectory import Trajectory, json_value
+
+MAGIC = b"RKS1"
+_ARRAYS = ("t", "states", "controls", "velocity_water")
+_COLUMNS = {"states": 12, "controls": 3, "velocity_water": 3}
+DEFAULT_KEEP_VERSIONS = 20
+
+
+@dataclass(frozen=True, eq=False)
+class PlanRecord:
+    """One version of a plan session.
+
+    Attributes
+    ----------
+    plan_id : str
+        The session's id (opaque to the store).
+    owner : str
+        Id of the API key that created it; ``""`` when keys are off.
+    version : int
+        1 for the plan, +1 per re-plan.
+    status, refinement, message : str
+        The plan's outcome (``PlanStatus``/``ReplanStatus`` value, ``RefineStatus``
+        value, human-readable message).
+    t : numpy.ndarray
+        (N,) sample times, s.
+    states : numpy.ndarray
+        (N, 12) states (position m, attitude rad, body velocity over ground m/s,
+        body rates rad/s).
+    controls : numpy.ndarray
+        (N, 3) rudder rad, elevator rad, thrust N (zero-order hold).
+    velocity_water : numpy.ndarray or None
+        (N, 3) body-frame velocity through the water, m/s; None in still water.
+    waypoints : list of dict
+        The plan's waypoints as JSON objects.
+    stats : dict
+        The plan's figures as JSON data.
+    scenario : dict
+        The raw scenario the vehicle posted.
+    options : dict
+        The request's planning options (seed, budget, objective ...).
+    updates : list of dict
+        The cumulative obstacle updates applied up to this version, as JSON.
+    created_s, updated_s : float
+        Epoch seconds the session was created and this version last written.
+
+    Notes
+    -----
+    Arrays are coerced to float64 and their shapes checked.  Equality compares
+    arrays bit-exact (shape and bytes), the other fields with ``==``; unhashable.
+    """
+
+    plan_id: str
+    owner: str
+    version: int
+    status: str
+    refinement: str
+    message: str
+    t: np.ndarray
+    states: np.ndarray
+    controls: np.ndarray
+    velocity_water: np.ndarray | None
+    waypoints: list[dict[str, Any]] = field(default_factory=list)
+    stats: dict[str, Any] = field(default_factory=dict)
+    scenario: dict[str, Any] = field(default_factory=dict)
+    options: dict[str, Any] = field(default_factory=dict)
+    updates: list[dict[str, Any]] = field(default_factory=list)
+    created_s: float = 0.0
+    updated_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        if type(self.version) is not int or self.version < 1:
+            raise ValueError(f"version must be an int >= 1, got {self.version!r}")
+        for name in _ARRAYS:
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, np.asarray(value, dtype=np.float64))
+        n = self.t.shape[0] if self.t.ndim == 1 else -1
+        if n < 0:
+            raise ValueError(f"t must be (N,), got shape {self.t.shape}")
+        for name, cols in _COLUMNS.items():
+            value = getattr(self, name)
+            if value is not None and value.shape != (n, cols):
+                raise ValueError(f"{name} must be ({n}, {cols}), got shape {value.shape}")
+
+    @property
+    def trajectory(self) -> Trajectory:
+        """The plan's trajectory (the record's arrays, not copies)."""
+        return Trajectory(self.t, self.states, self.controls, self.velocity_water)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, PlanRecord):
+            return NotImplemented
+        for f in dataclasses.fields(self):
+            a, b = getattr(self, f.name), getattr(other, f.name)
+            if f.name in _ARRAYS:
+                if (a is None) != (b is None):
+                    return False
+                if a is not None and (a.shape != b.shape or a.tobytes() != b.tobytes()):
+                    return False
+            elif a != b:
+                return False
+        return True
+
+
+def _shuffle(a: np.ndarray) -> bytes:
+    """``a``'s float64 values column-major, bytes grouped by significance."""
+    flat = np.asarray(a.ravel(order="F"), dtype="<f8")
+    return flat.view(np.uint8).reshape(-1, 8).T.tobytes()
+
+
+def _unshuffle(buf: bytes, shape: tuple[int, ...]) -> np.ndarray:
+    count = int(np.prod(shape))
+    planes = np.frombuffer(buf, dtype=np.uint8).reshape(8, count)
+    flat = np.ascontiguousarray(planes.T).view("<f8").reshape(count)
+    return np.ascontiguousarray(flat.reshape(shape, order="F"), dtype=np.float64)
+
+
+def encode(record: PlanRecord) -> bytes:
+    """The record as compact bytes (see the module docstring for the layout).
+
+    Parameters
+    ----------
+    record : PlanRecord
+        The record; its dict and list fields must be JSON data (numpy values and
+        dataclasses are converted with ``json_value``).
+
+    Returns
+    -------
+    bytes
+        About 100 bytes per trajectory sample (2 MB for 20,000 samples).
+    """
+    header: dict[str, Any] = {}
+    arrays: list[bytes] = []
+    shapes: dict[str, list[int] | None] = {}
+    for f in dataclasses.fields(record):
+        value = getattr(record, f.name)
+        if f.name in _ARRAYS:
+            shapes[f.name] = None if value is None else list(value.shape)
+            if value is not None:
+                arrays.append(_shuffle(value))
+        else:
+            header[f.name] = value
+    header["arrays"] = shapes
+    text = json.dumps(header, separators=(",", ":"), default=json_value).encode()
+    payload = b"".join([struct.pack("<I", len(text)), text, *arrays])
+    return MAGIC + zlib.compress(payload, 6)
+
+
+def decode(blob: bytes) -> PlanRecord:
+    """The record :func:`encode` gave ``blob``.
+
+    Raises
+    ------
+    ValueError
+        When ``blob`` is not an encoded record.
+    """
+    if blob[:4] != MAGIC:
+        raise ValueError("not an encoded plan record (bad magic)")
+    try:
+        payload = zlib.decompress(blob[4:])
+        (size,) = struct.unpack_from("<I", payload)
+        header = json.loads(payload[4:4 + size])
+        shapes = header.pop("arrays")
+        offset = 4 + size
+        for name in _ARRAYS:
+            shape = shapes[name]
+            if shape is None:
+                header[name] = None
+                continue
+            nbytes = 8 * int(np.prod(shape))
+            if offset + nbytes > len(payload):
+                raise ValueError(f"truncated array {name}")
+            header[name] = _unshuffle(payload[offset:offset + nbytes], tuple(shape))
+            offset += nbytes
+        return PlanRecord(**header)
+    except (zlib.error, struct.error, KeyError, TypeError) as exc:
+        raise ValueError(f"corrupt plan record: {exc}") from exc
+
+
+@runtime_checkable
+class SessionStore(Protocol):
+    """Where plan sessions live: every version of a plan, bounded by ``keep_versions``.
+
+    Versions of a plan are contiguous: ``create`` stores version 1 (or whatever the
+    record says), each successful :meth:`compare_and_set` the next; when that
+    leaves more than ``keep_versions`` versions, the oldest are dropped.  Methods
+    are safe to call from several threads; writes are atomic across processes
+    (SQLite) or replicas (Redis).  A record whose ``plan_id`` or ``version`` does
+    not match the call is misuse: ``ValueError``.
+    """
+
+    def create(self, record: PlanRecord) -> None:
+        """Store a new plan session; ``ValueError`` if ``record.plan_id`` exists."""
+
+    def get(self, plan_id: str, version: int | None = None) -> PlanRecord | None:
+        """Version ``version`` of a plan (None: the latest); None when unknown,
+        expired, or dropped."""
+
+    def latest_version(self, plan_id: str) -> int | None:
+        """The plan's latest version; None when unknown or expired."""
+
+    def compare_and_set(self, plan_id: str, expected_version: int,
+                        record: PlanRecord) -> bool:
+        """Store ``record`` (version ``expected_version + 1``) as the new latest
+        version if the latest is still ``expected_version``; False otherwise (also
+        for unknown plans).  Of concurrent callers with the same expected version,
+        exactly one wins."""
+
+    def update_latest(self, plan_id: str, version: int, record: PlanRecord) -> bool:
+        """Replace version ``version`` (``record.version`` must equal it) in place
+        if it is still the latest: the anytime refinement of the same version.
+        False when a newer version exists or the plan is unknown: a refinement
+        that lands after a re-plan is discarded.  Writers of the same version: the
+        last one wins."""
+
+    def delete(self, plan_id: str) -> bool:
+        """Remove every version of the plan; True if there was one."""
+
+    def ping(self) -> bool:
+        """True when the backend answers; never raises."""
+
+    def close(self) -> None:
+        """Release connections; the store is unusable afterwards."""
+
+
+def check_record(plan_id: str, version: int, record: PlanRecord) -> None:
+    """``ValueError`` unless ``record`` is version ``version`` of plan ``plan_id``."""
+    if record.plan_id != plan_id or record.version != version:
+        raise ValueError(f"record is {record.plan_id!r} v{record.version}, "
+                         f"expected {plan_id!r} v{version}")
+
+
+def open_store(data_dir: Path, redis_url: str | None, ttl_s: float,
+               keep_versions: int = DEFAULT_KEEP_VERSIONS) -> SessionStore:
+    """The service's session store.
+
+    Parameters
+    ----------
+    data_dir : pathlib.Path
+        Directory of the embedded store's file ``sessions.sqlite3`` (created if
+        missing); unused with Redis.
+    redis_url : str or None
+        ``redis://host:port/db`` for the shared store; None for the embedded one.
+    ttl_s : float
+        Seconds a plan lives after its last write (both stores), > 0.
+    keep_versions : int
+        Versions kept per plan.
+    """
+    if redis_url:
+        from rksp.service.store_redis import RedisStore
+        return RedisStore(redis_url, ttl_s, keep_versions=keep_versions)
+    from rksp.service.store_sqlite import SQLiteStore
+    data_dir.mkdir(parents=True, exist_ok=True)
+    return SQLiteStore(data_dir / "sessions.sqlite3", keep_versions=keep_versions,
+                       ttl_s=ttl_s)

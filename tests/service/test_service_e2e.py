@@ -1,0 +1,167 @@
+"""End to end over HTTP: a real uvicorn server on loopback, the embedded store and pool.
+
+Plan open-water, fetch it, re-plan with a sphere dropped on the path, get a new
+version that avoids it; a stale version is 409; malformed input 422 naming the
+field; unknown plans 404; a restarted server still has the plan.
+"""
+
+from __future__ import annotations
+
+import os
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import httpx
+import numpy as np
+import pytest
+
+from rksp.planner.core.scenario import builtin_scenario
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return int(sock.getsockname()[1])
+
+
+class Server:
+    """``rksp serve`` in a subprocess, with its own data directory."""
+
+    def __init__(self, data_dir: Path) -> None:
+        self.data_dir = data_dir
+        self.port = _free_port()
+        self.url = f"http://127.0.0.1:{self.port}"
+        self.process: subprocess.Popen[bytes] | None = None
+
+    def start(self) -> None:
+        env = dict(os.environ, RKSP_DATA_DIR=str(self.data_dir), RKSP_WORKERS="1")
+        self.process = subprocess.Popen(
+            [sys.executable, "-m", "rksp.service.cli", "serve", "--port", str(self.port)],
+            cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        deadline = time.monotonic() + 120.0
+        while time.monotonic() < deadline:
+            try:
+                if httpx.get(f"{self.url}/readyz", timeout=2.0).status_code == 200:
+                    return
+            except httpx.TransportError:
+                pass
+            if self.process.poll() is not None:
+                raise RuntimeError(self.process.stderr.read().decode() if self.process.stderr
+                                   else "server exited")
+            time.sleep(0.5)
+        raise RuntimeError("the server did not get ready in 120 s")
+
+    def stop(self) -> None:
+        if self.process is not None:
+            self.process.terminate()
+            try:
+                self.process.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+            self.process = None
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
+    running = Server(tmp_path_factory.mktemp("rksp-data"))
+    running.start()
+    yield running
+    running.stop()
+
+
+@pytest.fixture(scope="module")
+def planned(server: Server) -> dict[str, Any]:
+    body = {**builtin_scenario("open-water"), "options": {"seed": 1, "wait_s": 120.0}}
+    response = httpx.post(f"{server.url}/plan", json=body, timeout=150.0)
+    assert response.status_code == 200, response.text
+    assert response.headers["X-Plan-State"] == "done"
+    return dict(response.json())
+
+
+def test_a_plan_over_http_is_exact_refined_and_versioned(server: Server,
+                                                         planned: dict[str, Any]) -> None:
+    assert planned["status"] == "EXACT"
+    assert planned["version"] == 2 and planned["refinement"] == "REFINED"
+    assert planned["stats"]["flyability"]["passed"] is True
+    first = httpx.get(f"{server.url}/plans/{planned['plan_id']}", params={"version": 1})
+    assert first.status_code == 200
+    assert first.json()["refinement"] == "NOT_REQUESTED"   # the first path, kept
+    latest = httpx.get(f"{server.url}/plans/{planned['plan_id']}", timeout=30.0).json()
+    assert latest["version"] == 2
+    assert len(latest["trajectory"]) == len(planned["trajectory"])
+
+
+def test_a_replan_around_a_dropped_sphere_gives_a_new_version_that_avoids_it(
+        server: Server, planned: dict[str, Any]) -> None:
+    samples = planned["trajectory"]
+    k = int(np.searchsorted([s["t"] for s in samples], 150.0))
+    sphere = {"id": "drop", "type": "sphere", "center": samples[k]["position"], "radius": 10.0}
+    body = {"plan_id": planned["plan_id"], "version": planned["version"], "t": 60.0,
+            "add": [sphere]}
+    response = httpx.post(f"{server.url}/replan", json=body, timeout=60.0)
+    assert response.status_code == 200, response.text
+    answer = response.json()
+    assert answer["status"] == "REPLANNED" and answer["version"] == planned["version"] + 1
+    # the changed part: from the last sample at or before the call's time on
+    section = answer["section"]
+    assert section and section[0]["t"] <= 60.0 < section[1]["t"]
+    assert answer["section_from_t"] == section[0]["t"]
+    latest = httpx.get(f"{server.url}/plans/{planned['plan_id']}", timeout=30.0).json()
+    assert latest["version"] == answer["version"]
+    positions = np.array([s["position"] for s in latest["trajectory"]])
+    gap = np.linalg.norm(positions - np.asarray(sphere["center"]), axis=1).min()
+    assert gap >= 10.0, gap
+    # the version it referred to is stale now
+    stale = httpx.post(f"{server.url}/replan", json=body, timeout=60.0)
+    assert stale.status_code == 409
+    assert stale.json()["error"]["code"] == "VERSION_CONFLICT"
+    assert stale.json()["error"]["field"] == "version"
+
+
+@pytest.mark.parametrize(("mutate", "field"), [
+    (lambda b: b["goal"].update(radius=-2.0), "goal.radius"),
+    (lambda b: b["bounds"].update(min=[0.0, 0.0]), "bounds.min"),
+    (lambda b: b.update(colour="red"), "colour"),
+    (lambda b: b["start"].update(position=[1.0, "x", 3.0]), "start.position.1"),
+])
+def test_malformed_plans_are_422_naming_the_field(server: Server, mutate: Any,
+                                                  field: str) -> None:
+    body = builtin_scenario("open-water")
+    mutate(body)
+    response = httpx.post(f"{server.url}/plan", json=body, timeout=30.0)
+    assert response.status_code == 422, response.text
+    error = response.json()["error"]
+    assert error["code"] == "INVALID_REQUEST" and error["field"] == field
+    assert error["request_id"] == response.headers["X-Request-ID"]
+
+
+def test_unknown_plans_are_404(server: Server) -> None:
+    response = httpx.get(f"{server.url}/plans/nope")
+    assert response.status_code == 404
+    assert response.json()["error"]["code"] == "NOT_FOUND"
+
+
+def test_a_plan_that_cannot_start_is_a_status_in_a_200(server: Server) -> None:
+    body = builtin_scenario("open-water")
+    body["start"]["position"] = body["obstacles"][0]["center"]
+    body["options"] = {"wait_s": 60.0}
+    response = httpx.post(f"{server.url}/plan", json=body, timeout=90.0)
+    assert response.status_code == 200, response.text
+    assert response.json()["status"] == "INVALID_START"
+    assert response.json()["trajectory"] == []
+
+
+def test_the_plan_survives_a_restart(server: Server, planned: dict[str, Any]) -> None:
+    server.stop()
+    server.start()
+    response = httpx.get(f"{server.url}/plans/{planned['plan_id']}", params={"version": 2},
+                         timeout=30.0)
+    assert response.status_code == 200
+    assert response.json()["trajectory"] == planned["trajectory"]
