@@ -5,7 +5,9 @@ as generated C (``-O3``) it runs 3-4 times faster than CasADi's virtual
 machine.  The C source is generated from the same symbolic function, so
 the two agree to rounding (tested).  Shared objects are cached under
 ``$RKSP_CACHE_DIR`` (default ``~/.cache/rksp``), named by a hash of the
-source and the compiler command, so a vehicle is compiled once per machine.
+source and the compiler command, so a vehicle is compiled once per machine;
+the least recently used beyond ``$RKSP_CACHE_MAX_FILES`` (default 400) are
+deleted.
 
 Without a working C compiler the VM function is used instead and
 :func:`compile_function` says so in its returned backend name; nothing
@@ -87,7 +89,40 @@ def _shared_object(function: ca.Function) -> Path | None:
                             function.name(), result.stderr.strip()[:500])
                 return None
             partial.replace(target)
+            _evict(target.parent, target)
+        else:
+            _touch(target)
     return target
+
+
+def _touch(path: Path) -> None:
+    """Mark a cached object as just used (its modification time orders the eviction)."""
+    try:
+        os.utime(path)
+    except OSError:
+        pass
+
+
+def _evict(directory: Path, keep: Path) -> None:
+    """Delete the least recently used shared objects beyond ``cache_limit()`` files (never
+    ``keep``): every distinct vehicle, speed or current compiles its own, so a service
+    taking such requests would otherwise fill the disk.  A library a process has loaded
+    stays mapped after its file is gone."""
+    limit = cache_limit()
+    try:
+        objects = sorted(directory.glob("*.so"), key=lambda p: p.stat().st_mtime)
+    except OSError:
+        return
+    for stale in objects[:max(0, len(objects) - limit)]:
+        if stale != keep:
+            stale.unlink(missing_ok=True)
+
+
+def cache_limit() -> int:
+    """How many compiled shared objects the cache keeps: ``$RKSP_CACHE_MAX_FILES``
+    (default 400, about 20 MB)."""
+    text = os.environ.get("RKSP_CACHE_MAX_FILES", "")
+    return int(text) if text.isdigit() and int(text) > 0 else 400
 
 
 def compile_function(function: ca.Function) -> tuple[ca.Function, str]:
