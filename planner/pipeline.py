@@ -30,7 +30,7 @@ from rksp.planner.core.trajectory import PathFigures, Trajectory, Waypoints, jso
 from rksp.planner.npo.prune import PrunedPath, PruneStats, prune
 from rksp.planner.npo.refine import Refinement, RefineStats
 from rksp.planner.npo.refine import refine as refine_path
-from rksp.planner.rkp.planner import RKPlanner, RKPResult, RKPSettings, RKPStats
+from rksp.planner.rkp.planner import RKPlanner, RKPProgress, RKPResult, RKPSettings, RKPStats
 
 
 @dataclass(frozen=True)
@@ -207,7 +207,8 @@ def _unrefined(status: RefineStatus, reason: str) -> Refinement:
 def plan(problem: PlanningProblem, settings: RKPSettings, deadline: Deadline,
          refine: bool = True, sim: ClosedLoopSimulator | None = None,
          refine_budget: float | None = None,
-         on_first_path: Callable[[PlanResult], None] | None = None) -> PlanResult:
+         on_first_path: Callable[[PlanResult], None] | None = None,
+         progress: Callable[[RKPProgress], None] | None = None) -> PlanResult:
     """Plan with RKP within ``deadline`` and, unless ``refine`` is False, prune and refine
     the path with NPO (IPOPT capped at ``refine_budget`` s when given).
 
@@ -215,11 +216,12 @@ def plan(problem: PlanningProblem, settings: RKPSettings, deadline: Deadline,
     as it is (refinement ``NO_PATH``), ``refine=False`` gives RKP's path
     (``NOT_REQUESTED``), and an unrefined plan is the pruned path.  With refinement,
     ``on_first_path`` is called with RKP's exact path as a flyable plan (refinement
-    ``NOT_REQUESTED``) before NPO starts: the anytime answer a vehicle may start on.
+    ``NOT_REQUESTED``) before NPO starts: the anytime answer a vehicle may start on;
+    ``progress`` is told how RKP's tree grows (:class:`RKPProgress`).
     """
     started = time.perf_counter()
     sim = sim or ClosedLoopSimulator(problem.vehicle, current=problem.current)
-    rkp = RKPlanner(problem, settings, sim).solve(deadline)
+    rkp = RKPlanner(problem, settings, sim).solve(deadline, progress)
     if not rkp.status.is_success or rkp.trajectory is None or rkp.waypoints is None:
         return _result(problem, rkp, started, _unrefined(
             RefineStatus.NO_PATH, f"no exact path to refine: RKP gave {rkp.status.value}"))

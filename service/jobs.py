@@ -17,9 +17,11 @@ and then, per job:
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections import OrderedDict
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -31,8 +33,9 @@ from rksp.planner.core.outcome import Rejection, ReplanStatus
 from rksp.planner.core.problem import PlanningProblem
 from rksp.planner.lrk.replanner import Replanner
 from rksp.planner.pipeline import PlanResult, plan
-from rksp.planner.rkp.planner import RKPSettings
+from rksp.planner.rkp.planner import RKPProgress, RKPSettings
 from rksp.service.convert import changes_json, obstacle_update, problem_of, replan_response
+from rksp.service.events import cancel_flag, cancelled_check
 from rksp.service.store import PlanRecord, SessionStore, open_store
 from rksp_client.types import PlanRequest, ReplanRequest
 
@@ -60,17 +63,25 @@ class WorkerState:
     store: SessionStore | None = None
     replanners: OrderedDict[str, Replanner] = field(default_factory=OrderedDict)
     warm_s: float | None = None
+    events: Any = None
+    data_dir: Path = Path(".")
 
 
 _WORKER = WorkerState()
 
 
-def init_worker(data_dir: str, redis_url: str | None, ttl_s: float) -> None:
-    """Process initialiser: open the store and warm the compiled model."""
-    from pathlib import Path
-
+def init_worker(data_dir: str, redis_url: str | None, ttl_s: float,
+                events: Any = None) -> None:
+    """Process initialiser: open the store, keep the progress queue (``events``: where
+    :func:`run_plan` puts ``(plan_id, event)``), and warm the compiled model."""
     _WORKER.store = open_store(Path(data_dir), redis_url, ttl_s)
+    _WORKER.events, _WORKER.data_dir = events, Path(data_dir)
     _WORKER.warm_s = warm_up()
+
+
+def _emit(plan_id: str, event: dict[str, Any]) -> None:
+    if _WORKER.events is not None:
+        _WORKER.events.put((plan_id, event))
 
 
 def warm_up() -> float:
@@ -126,6 +137,15 @@ def rejected_record(plan_id: str, owner: str, rejection: Rejection,
                       scenario=scenario, options=options, created_s=now, updated_s=now)
 
 
+def cancelled_record(plan_id: str, owner: str) -> PlanRecord:
+    """A plan withdrawn before any work on it started."""
+    now = time.time()
+    return PlanRecord(plan_id=plan_id, owner=owner, version=1, status="CANCELLED",
+                      refinement="NO_PATH", message="cancelled before it started",
+                      t=np.zeros(0), states=np.zeros((0, 12)), controls=np.zeros((0, 3)),
+                      velocity_water=None, created_s=now, updated_s=now)
+
+
 def problem_from(scenario: dict[str, Any], options: dict[str, Any]
                  ) -> PlanningProblem | Rejection:
     """The planning problem of a stored scenario and its options (objective, speed,
@@ -136,31 +156,48 @@ def problem_from(scenario: dict[str, Any], options: dict[str, Any]
 def run_plan(plan_id: str, owner: str, scenario: dict[str, Any], options: dict[str, Any],
              budget_s: float) -> str:
     """Plan the scenario within ``budget_s`` s, storing the first path (version 1) and
-    the refined plan (version 2), or the rejection; the final plan status."""
+    the refined plan (version 2), or the rejection, and telling the progress
+    (:mod:`rksp.service.events`); the final status (``CANCELLED`` when withdrawn)."""
     store = _store()
     problem = problem_from(scenario, options)
     if isinstance(problem, Rejection):
         record = rejected_record(plan_id, owner, problem, scenario, options)
         store.create(record)
+        _emit(plan_id, {"event": "done", "status": record.status, "version": 1})
         return record.status
-    first: list[PlanRecord] = []
+    versions: list[int] = []
 
     def keep_first(result: PlanResult) -> None:
-        record = plan_record(plan_id, owner, 1, result, scenario, options)
-        store.create(record)
-        first.append(record)
+        store.create(plan_record(plan_id, owner, 1, result, scenario, options))
+        versions.append(1)
+        _emit(plan_id, {"event": "first_path", "version": 1,
+                        "duration_s": result.stats.duration_s,
+                        "length_m": result.stats.path_length_m})
+
+    def tell(growth: RKPProgress) -> None:
+        _emit(plan_id, {"event": "progress", **dataclasses.asdict(growth),
+                        "budget_s": budget_s})
 
     refine = bool(options.get("refine", True))
-    result = plan(problem, RKPSettings(seed=int(options.get("seed", 0))),
-                  Deadline.after(budget_s), refine=refine,
-                  on_first_path=keep_first if refine else None)
-    if first:
+    deadline = Deadline.after(budget_s, cancelled_check(cancel_flag(_WORKER.data_dir, plan_id)))
+    result = plan(problem, RKPSettings(seed=int(options.get("seed", 0))), deadline,
+                  refine=refine, on_first_path=keep_first if refine else None, progress=tell)
+    record = plan_record(plan_id, owner, len(versions) + 1, result, scenario, options)
+    status = record.status
+    if deadline.was_cancelled:
+        status = "CANCELLED"
+        record = dataclasses.replace(record, status=status,
+                                     message=f"cancelled ({result.message})")
+    if versions:
         # a re-plan of the first path may have made version 2 already: then it stands
-        store.compare_and_set(plan_id, 1, plan_record(plan_id, owner, 2, result, scenario,
-                                                      options))
+        stored = store.compare_and_set(plan_id, 1, record)
+        if stored and not deadline.was_cancelled:
+            _emit(plan_id, {"event": "refined", "version": 2,
+                            "refinement": result.refinement.value})
     else:
-        store.create(plan_record(plan_id, owner, 1, result, scenario, options))
-    return result.status.value
+        store.create(record)
+    _emit(plan_id, {"event": "done", "status": status, "version": record.version})
+    return status
 
 
 def replanner_for(plan_id: str, problem: PlanningProblem, budget_s: float) -> Replanner:

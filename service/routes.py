@@ -5,6 +5,8 @@
   ``Retry-After``;
 - ``GET /plans/{id}[?version=N]``: a stored version (default the latest; 202
   while no version exists yet), with ``X-Plan-State: running|done``;
+- ``DELETE /plans/{id}``: cancel a plan in work (202), or delete a finished one (204);
+- ``GET /plans/{id}/events``: its progress as server-sent events;
 - ``POST /replan``: LRK on the named version; 409 ``VERSION_CONFLICT`` when it
   is not the latest;
 - ``GET /livez``, ``GET /readyz``, ``GET /metrics``.
@@ -13,18 +15,20 @@
 from __future__ import annotations
 
 import asyncio
+import json
 import uuid
+from collections.abc import AsyncIterator
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Query, Request
 from fastapi.concurrency import run_in_threadpool
-from fastapi.responses import JSONResponse, PlainTextResponse
+from fastapi.responses import JSONResponse, PlainTextResponse, Response, StreamingResponse
 
 from rksp.service.app import Owner, ServiceState, State
 from rksp.service.convert import scenario_dict
 from rksp.service.errors import ApiError
-from rksp.service.jobs import JobError
-from rksp.service.runner import QueueFullError
+from rksp.service.jobs import JobError, cancelled_record
+from rksp.service.runner import Job, QueueFullError
 from rksp.service.store import PlanRecord
 from rksp_client.types import (
     ErrorBody,
@@ -105,6 +109,57 @@ async def get_plan(plan_id: str, state: State, owner: Owner,
         raise ApiError(404, "NOT_FOUND", f"no {what} {plan_id!r}", "plan_id")
     return JSONResponse(plan_body(record),
                         headers={"X-Plan-State": "running" if running else "done"})
+
+
+def _owned_job(state: ServiceState, plan_id: str, owner: str) -> Job | None:
+    job = state.runner.job(plan_id)
+    return job if job is not None and job.owner == owner else None
+
+
+@router.delete("/plans/{plan_id}", status_code=202, responses=ERRORS)
+async def delete_plan(plan_id: str, state: State, owner: Owner) -> Response:
+    """Cancel a plan still in work (202: the worker stops, the plan reports
+    ``CANCELLED``), or delete a finished plan's session (204)."""
+    job = _owned_job(state, plan_id, owner)
+    if job is not None and not job.future.done():
+        if state.runner.cancel(plan_id):
+            # it had not started: nothing runs, so the cancelled plan is recorded here
+            await run_in_threadpool(state.store.create, cancelled_record(plan_id, owner))
+            state.runner.events.publish(plan_id, {"event": "done", "status": "CANCELLED",
+                                                  "version": 1})
+        return JSONResponse({"plan_id": plan_id, "status": "CANCELLED"}, status_code=202)
+    if await _record(state, plan_id, owner) is None:
+        raise ApiError(404, "NOT_FOUND", f"no plan {plan_id!r}", "plan_id")
+    await run_in_threadpool(state.store.delete, plan_id)
+    return Response(status_code=204)
+
+
+@router.get("/plans/{plan_id}/events", responses=ERRORS,
+            response_class=StreamingResponse)
+async def plan_events(plan_id: str, state: State, owner: Owner) -> StreamingResponse:
+    """Server-sent events of a plan's progress (:mod:`rksp.service.events`): past ones
+    first, until ``done``."""
+    job = _owned_job(state, plan_id, owner)
+    if job is None:
+        record = await _record(state, plan_id, owner)
+        if record is None:
+            raise ApiError(404, "NOT_FOUND", f"no plan {plan_id!r}", "plan_id")
+        finished = {"event": "done", "status": record.status, "version": record.version}
+        return StreamingResponse(_sse(_once(finished)), media_type="text/event-stream")
+    return StreamingResponse(_sse(state.runner.events.stream(plan_id)),
+                             media_type="text/event-stream")
+
+
+async def _once(event: dict[str, Any]) -> AsyncIterator[dict[str, Any] | None]:
+    yield event
+
+
+async def _sse(events: AsyncIterator[dict[str, Any] | None]) -> AsyncIterator[str]:
+    async for event in events:
+        if event is None:
+            yield ": keep-alive\n\n"
+        else:
+            yield f"event: {event['event']}\ndata: {json.dumps(event)}\n\n"
 
 
 @router.post("/replan", response_model=ReplanResponse, responses=ERRORS)

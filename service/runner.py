@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from rksp.service import jobs
+from rksp.service.events import EventHub, cancel_flag
 from rksp.service.settings import Settings
 
 
@@ -48,7 +49,9 @@ class Runner:
     def __init__(self, settings: Settings) -> None:
         self.settings = settings
         context = multiprocessing.get_context("spawn")
-        init_args = (str(settings.data_dir), settings.redis_url, settings.session_ttl_s)
+        queue = context.Queue()
+        self.events = EventHub(queue)
+        init_args = (str(settings.data_dir), settings.redis_url, settings.session_ttl_s, queue)
         self._plans = ProcessPoolExecutor(settings.workers, mp_context=context,
                                           initializer=jobs.init_worker, initargs=init_args)
         self._replans = ProcessPoolExecutor(1, mp_context=context,
@@ -93,6 +96,16 @@ class Runner:
         raises the job's :class:`rksp.service.jobs.JobError`)."""
         return self._replans.submit(jobs.run_replan, owner, request, budget_s)
 
+    def cancel(self, plan_id: str) -> bool:
+        """Withdraw ``plan_id``'s job: raise its cancellation flag (a running worker stops
+        at its deadline's next look); True when the job had not started (nothing will
+        run), False when it runs or ran."""
+        flag = cancel_flag(self.settings.data_dir, plan_id)
+        flag.parent.mkdir(parents=True, exist_ok=True)
+        flag.touch()
+        job = self.job(plan_id)
+        return job is not None and job.future.cancel()
+
     def _forget_finished(self, keep: int = 1000) -> None:
         if len(self._jobs) <= keep:
             return
@@ -104,3 +117,4 @@ class Runner:
         """Stop the pools (running jobs are cancelled with their processes)."""
         self._plans.shutdown(wait=False, cancel_futures=True)
         self._replans.shutdown(wait=False, cancel_futures=True)
+        self.events.close()

@@ -30,15 +30,22 @@ class Deadline:
 
     at: float
     started: float = field(default_factory=lambda: clock())
+    cancelled: Callable[[], bool] | None = field(default=None, compare=False, repr=False)
 
     @classmethod
-    def after(cls, budget: float) -> Deadline:
-        """The deadline ``budget`` s from now; ``ValueError`` unless the budget is positive
-        and finite (a misuse, not an outcome)."""
+    def after(cls, budget: float, cancelled: Callable[[], bool] | None = None) -> Deadline:
+        """The deadline ``budget`` s from now, passed at once when ``cancelled()`` turns
+        true (the caller withdrew the request; sub-deadlines share it); ``ValueError``
+        unless the budget is positive and finite (a misuse, not an outcome)."""
         if not math.isfinite(budget) or budget <= 0.0:
             raise ValueError(f"budget must be a positive number of seconds, got {budget!r}")
         now = clock()
-        return cls(now + budget, now)
+        return cls(now + budget, now, cancelled)
+
+    @property
+    def was_cancelled(self) -> bool:
+        """True when the work was withdrawn (see :meth:`after`)."""
+        return self.cancelled is not None and self.cancelled()
 
     @classmethod
     def never(cls) -> Deadline:
@@ -46,12 +53,14 @@ class Deadline:
         return cls(math.inf)
 
     def remaining(self) -> float:
-        """Seconds left (0 once passed, ``inf`` for :meth:`never`)."""
+        """Seconds left (0 once passed or cancelled, ``inf`` for :meth:`never`)."""
+        if self.was_cancelled:
+            return 0.0
         return max(self.at - clock(), 0.0)
 
     def expired(self) -> bool:
-        """True once the deadline has passed."""
-        return clock() >= self.at
+        """True once the deadline has passed or the work was cancelled."""
+        return clock() >= self.at or self.was_cancelled
 
     def elapsed(self) -> float:
         """Seconds since the root deadline was created."""
@@ -61,7 +70,7 @@ class Deadline:
         """This deadline, or ``seconds`` from now if that comes sooner (None: unchanged)."""
         if seconds is None:
             return self
-        return Deadline(min(self.at, clock() + max(seconds, 0.0)), self.started)
+        return Deadline(min(self.at, clock() + max(seconds, 0.0)), self.started, self.cancelled)
 
     def share(self, fraction: float) -> Deadline:
         """A sub-deadline after ``fraction`` (0-1) of the time left now."""
@@ -70,4 +79,5 @@ class Deadline:
         if math.isinf(self.at):
             return self
         now = clock()
-        return Deadline(min(self.at, now + fraction * max(self.at - now, 0.0)), self.started)
+        return Deadline(min(self.at, now + fraction * max(self.at - now, 0.0)), self.started,
+                        self.cancelled)

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import StrEnum
 
@@ -36,6 +37,20 @@ from rksp.planner.rkp.motion import MotionValidator
 from rksp.planner.rkp.sampler import GoalTarget, Sampler
 from rksp.planner.rkp.steer import Steer
 from rksp.planner.rkp.tree import Tree
+
+#: s between two progress reports of a growing tree
+PROGRESS_PERIOD = 0.5
+
+
+@dataclass(frozen=True)
+class RKPProgress:
+    """How a tree is growing: ``iterations``, ``vertices``, the best vertex's distance to
+    the goal (m) and the time since RKP started (s)."""
+
+    iterations: int
+    vertices: int
+    best_distance_m: float
+    elapsed_s: float
 
 
 @dataclass(frozen=True)
@@ -157,11 +172,14 @@ class RKPlanner:
             return StopReason.TIME_BUDGET
         return None
 
-    def solve(self, deadline: Deadline) -> RKPResult:
+    def solve(self, deadline: Deadline,
+              progress: Callable[[RKPProgress], None] | None = None) -> RKPResult:
         """Grow the tree until the goal is reached or ``deadline`` passes; the outcome is a
-        status, never an exception."""
+        status, never an exception.  ``progress`` is told the tree's growth every
+        ``PROGRESS_PERIOD`` s."""
         s = self.settings
         started = time.perf_counter()
+        reported = started
         rng = np.random.Generator(np.random.MT19937(s.seed))
         tree = Tree(np.asarray(self.start.closed_loop, dtype=float), cell=s.step)
         goal = self.goal.position
@@ -175,6 +193,10 @@ class RKPlanner:
             if stop:
                 break
             iteration += 1
+            if progress is not None and time.perf_counter() - reported >= PROGRESS_PERIOD:
+                reported = time.perf_counter()
+                progress(RKPProgress(iteration, len(tree), round(best_distance, 3),
+                                     round(reported - started, 3)))
             sample = self.sampler.sample(rng)
             target, kind = sample.point, sample.goal_target
             parent = self._nearest(tree, target, None if kind is None else steered[kind])
