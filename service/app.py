@@ -11,6 +11,7 @@ module globals.  Every request gets an ``X-Request-ID``; a body over
 from __future__ import annotations
 
 import hashlib
+import time
 from collections.abc import AsyncIterator, Awaitable, Callable
 from contextlib import asynccontextmanager
 from dataclasses import dataclass
@@ -20,6 +21,7 @@ from fastapi import Depends, FastAPI, Request, Response
 from fastapi.concurrency import run_in_threadpool
 
 from rksp.service.errors import ApiError, error_response, install_handlers, request_id
+from rksp.service.metrics import Metrics
 from rksp.service.runner import Runner
 from rksp.service.settings import Settings
 from rksp.service.store import SessionStore, open_store
@@ -27,13 +29,14 @@ from rksp.service.store import SessionStore, open_store
 
 @dataclass
 class ServiceState:
-    """What the routers need: the settings, the store, the runner, and the workers'
-    warm-up times (s)."""
+    """What the routers need: the settings, the store, the runner, the workers' warm-up
+    times (s), and the metrics."""
 
     settings: Settings
     store: SessionStore
     runner: Runner
     warm_up_s: list[float]
+    metrics: Metrics
 
 
 def state_of(request: Request) -> ServiceState:
@@ -72,7 +75,7 @@ def create_app(settings: Settings) -> FastAPI:
         store = open_store(settings.data_dir, settings.redis_url, settings.session_ttl_s)
         runner = Runner(settings)
         warm = await run_in_threadpool(runner.warm)
-        app.state.rksp = ServiceState(settings, store, runner, warm)
+        app.state.rksp = ServiceState(settings, store, runner, warm, metrics)
         try:
             yield
         finally:
@@ -83,18 +86,24 @@ def create_app(settings: Settings) -> FastAPI:
                   description="Kinodynamic trajectory planning for AUVs: plan, then re-plan"
                   " around what the sonar sees (RKSP: RKP + NPO + LRK).")
     install_handlers(app)
+    metrics = Metrics()
 
     @app.middleware("http")
     async def limits(request: Request,
                      call_next: Callable[[Request], Awaitable[Response]]) -> Response:
         rid = request_id(request)
+        started = time.perf_counter()
         length = request.headers.get("content-length")
         if length is not None and length.isdigit() and int(length) > settings.max_body_bytes:
-            return error_response(request, 413, "PAYLOAD_TOO_LARGE",
-                                  f"the body is {int(length)} bytes; at most"
-                                  f" {settings.max_body_bytes} are accepted", "body")
-        response = await call_next(request)
+            response: Response = error_response(
+                request, 413, "PAYLOAD_TOO_LARGE", f"the body is {int(length)} bytes; at most"
+                f" {settings.max_body_bytes} are accepted", "body")
+        else:
+            response = await call_next(request)
         response.headers["X-Request-ID"] = rid
+        route = request.scope.get("route")
+        metrics.observe_request(getattr(route, "path", "unmatched"), request.method,
+                                response.status_code, time.perf_counter() - started)
         return response
 
     from rksp.service.routes import router

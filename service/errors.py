@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import logging
 import uuid
+from typing import Any
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
@@ -55,8 +56,22 @@ def error_response(request: Request, status: int, code: str, message: str,
                         headers={"X-Request-ID": rid, **(headers or {})})
 
 
-def _location(loc: tuple[int | str, ...]) -> str:
-    parts = [str(p) for p in loc if p not in ("body",)]
+def _location(loc: tuple[int | str, ...], body: Any) -> str:
+    """The JSON path of a pydantic error location in ``body``: without the leading
+    ``body`` and without the tags pydantic puts in for a discriminated union (an
+    obstacle's ``sphere``, a current's ``grid``: not fields of the request)."""
+    parts: list[str] = []
+    node = body
+    for part in loc[1:] if loc and loc[0] == "body" else loc:
+        if isinstance(node, dict) and part not in node and node.get("type") == part:
+            continue
+        parts.append(str(part))
+        if isinstance(node, dict):
+            node = node.get(part)
+        elif isinstance(node, list) and isinstance(part, int) and 0 <= part < len(node):
+            node = node[part]
+        else:
+            node = None
     return ".".join(parts) if parts else "body"
 
 
@@ -67,7 +82,7 @@ def install_handlers(app: FastAPI) -> None:
     async def invalid(request: Request, exc: RequestValidationError) -> JSONResponse:
         errors = exc.errors()
         first = errors[0] if errors else {"loc": ("body",), "msg": "invalid request"}
-        field = _location(tuple(first.get("loc", ("body",))))
+        field = _location(tuple(first.get("loc", ("body",))), exc.body)
         more = f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""
         return error_response(request, 422, "INVALID_REQUEST",
                               f"{field}: {first.get('msg', 'invalid')}{more}", field)

@@ -18,9 +18,10 @@ import asyncio
 import json
 import uuid
 from collections.abc import AsyncIterator
+from concurrent.futures import Future
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Query, Request
+from fastapi import APIRouter, Query
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import JSONResponse, PlainTextResponse, Response, StreamingResponse
 
@@ -80,6 +81,7 @@ async def post_plan(body: PlanRequest, state: State,
     options = body.options.model_dump()
     try:
         job = state.runner.submit_plan(plan_id, owner, scenario_dict(body), options)
+        job.future.add_done_callback(lambda done: _count_plan(state, done))
     except QueueFullError as err:
         raise ApiError(503, "OVERLOADED", str(err),
                        headers={"Retry-After": str(err.retry_after_s)}) from None
@@ -92,6 +94,13 @@ async def post_plan(body: PlanRequest, state: State,
     if record is None:
         raise ApiError(500, "INTERNAL", "the plan finished but its record is missing")
     return JSONResponse(plan_body(record), headers={"X-Plan-State": "done"})
+
+
+def _count_plan(state: ServiceState, done: Future[str]) -> None:
+    """Count a finished plan job by its final status (a crashed one as ``FAILED``)."""
+    status = "CANCELLED" if done.cancelled() else (
+        "FAILED" if done.exception() is not None else done.result())
+    state.metrics.plans.labels(status).inc()
 
 
 @router.get("/plans/{plan_id}", response_model=Plan, responses={
@@ -171,6 +180,7 @@ async def post_replan(body: ReplanRequest, state: State,
         answer = await asyncio.wrap_future(future)
     except JobError as err:
         raise ApiError(JOB_ERRORS.get(err.code, 422), err.code, err.message, err.field) from None
+    state.metrics.replans.labels(answer["status"]).inc()
     return JSONResponse(answer)
 
 
@@ -191,13 +201,7 @@ async def readyz(state: State) -> JSONResponse:
 
 
 @router.get("/metrics", response_class=PlainTextResponse)
-async def metrics(request: Request, state: State) -> str:
-    """Prometheus text format: queue depth and worker warm-up."""
-    lines = ["# HELP rksp_queue_depth Plans waiting or running.",
-             "# TYPE rksp_queue_depth gauge",
-             f"rksp_queue_depth {state.runner.queue_depth()}",
-             "# HELP rksp_worker_warm_up_seconds Warm-up time of each worker process.",
-             "# TYPE rksp_worker_warm_up_seconds gauge"]
-    lines += [f'rksp_worker_warm_up_seconds{{worker="{i}"}} {w:.3f}'
-              for i, w in enumerate(state.warm_up_s)]
-    return "\n".join(lines) + "\n"
+async def metrics(state: State) -> Response:
+    """Prometheus text format (:mod:`rksp.service.metrics`)."""
+    body = state.metrics.text(state.runner.queue_depth, state.warm_up_s)
+    return Response(body, media_type="text/plain; version=0.0.4; charset=utf-8")

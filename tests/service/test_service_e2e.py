@@ -108,6 +108,15 @@ def test_a_plan_that_cannot_start_is_a_status_in_a_200(server: Server) -> None:
     assert response.json()["trajectory"] == []
 
 
+def test_metrics_count_requests_plans_and_replans(server: Server,
+                                                  planned: dict[str, Any]) -> None:
+    text = httpx.get(f"{server.url}/metrics").text
+    assert 'rksp_request_seconds_count{code="200",method="POST",route="/plan"}' in text
+    assert 'rksp_plans_total{status="EXACT"}' in text
+    assert "rksp_queue_depth 0.0" in text
+    assert 'rksp_worker_warm_up_seconds{worker="0"}' in text
+
+
 def test_the_plan_survives_a_restart(server: Server, planned: dict[str, Any]) -> None:
     server.stop()
     server.start()
