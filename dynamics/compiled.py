@@ -16,6 +16,7 @@ fails silently.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import hashlib
 import logging
@@ -97,10 +98,8 @@ def _shared_object(function: ca.Function) -> Path | None:
 
 def _touch(path: Path) -> None:
     """Mark a cached object as just used (its modification time orders the eviction)."""
-    try:
+    with contextlib.suppress(OSError):
         os.utime(path)
-    except OSError:
-        pass
 
 
 def _evict(directory: Path, keep: Path) -> None:

@@ -20,7 +20,13 @@ from typing import Annotated
 from fastapi import Depends, FastAPI, Request, Response
 from fastapi.concurrency import run_in_threadpool
 
-from rksp.service.errors import ApiError, error_response, install_handlers, request_id
+from rksp.service.errors import (
+    ApiError,
+    BodyLimit,
+    error_response,
+    install_handlers,
+    request_id,
+)
 from rksp.service.metrics import Metrics
 from rksp.service.runner import Runner
 from rksp.service.settings import Settings
@@ -86,6 +92,7 @@ def create_app(settings: Settings) -> FastAPI:
                   description="Kinodynamic trajectory planning for AUVs: plan, then re-plan"
                   " around what the sonar sees (RKSP: RKP + NPO + LRK).")
     install_handlers(app)
+    app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
     metrics = Metrics()
 
     @app.middleware("http")

@@ -106,7 +106,8 @@ def _count_plan(state: ServiceState, done: Future[str]) -> None:
 @router.get("/plans/{plan_id}", response_model=Plan, responses={
     202: {"model": PlanAccepted}, **ERRORS})
 async def get_plan(plan_id: str, state: State, owner: Owner,
-                   version: Annotated[int | None, Query(ge=1)] = None) -> JSONResponse:
+                   version: Annotated[int | None, Query(ge=1, le=2**63 - 1)] = None
+                   ) -> JSONResponse:
     """A version of a plan (default the latest)."""
     record = await _record(state, plan_id, owner, version)
     job = state.runner.job(plan_id)

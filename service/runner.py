@@ -114,7 +114,16 @@ class Runner:
             del self._jobs[plan_id]
 
     def close(self) -> None:
-        """Stop the pools (running jobs are cancelled with their processes)."""
-        self._plans.shutdown(wait=False, cancel_futures=True)
-        self._replans.shutdown(wait=False, cancel_futures=True)
+        """Stop the pools: queued jobs are cancelled, running ones end with their
+        processes (terminated, killed after 5 s), so no worker outlives the server."""
+        for pool in (self._plans, self._replans):
+            # the executor's own processes (its documented shutdown leaves busy ones running)
+            processes = list(getattr(pool, "_processes", {}).values())
+            pool.shutdown(wait=False, cancel_futures=True)
+            for process in processes:
+                process.terminate()
+            for process in processes:
+                process.join(timeout=5.0)
+                if process.is_alive():
+                    process.kill()
         self.events.close()

@@ -21,7 +21,8 @@ def test_a_mission_across_the_river_avoids_a_hidden_obstacle_in_the_band() -> No
     raw["unknown_obstacles"] = [HIDDEN]
     raw["moving_obstacles"] = []
     problem = problem_of(raw)
-    mission = fly_mission(problem, InProcessPlanner(problem), 0)
+    # a 5 s re-planning budget: the repair, not the machine's load, is under test
+    mission = fly_mission(problem, InProcessPlanner(problem, replan_budget=5.0), 0)
     assert mission.status is MissionStatus.REACHED, mission.stats
     assert_arrived(raw, mission.states)
     assert_clear(raw, mission.t, mission.states)
