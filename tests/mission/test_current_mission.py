@@ -8,21 +8,27 @@ import copy
 import numpy as np
 
 from rksp.mission.flight import MissionStatus, fly_mission
-from rksp.mission.interface import InProcessPlanner
+from rksp.mission.interface import InitialPlan, InProcessPlanner
 from rksp.planner.core.scenario import builtin_scenario
 from tests.mission.runs import problem_of
 from tests.mission.truth import assert_arrived, assert_clear
 
-HIDDEN = {"id": "wreck", "type": "sphere", "center": [250.0, 0.0, 20.0], "radius": 8.0}
-
 
 def test_a_mission_across_the_river_avoids_a_hidden_obstacle_in_the_band() -> None:
     raw = copy.deepcopy(builtin_scenario("river-crossing"))
-    raw["unknown_obstacles"] = [HIDDEN]
     raw["moving_obstacles"] = []
+    # the plan flies RKP's path (unrefined: deterministic for its seed whatever the load);
+    # the wreck lies on it, in the band, so the mission must re-plan around it
+    initial = InProcessPlanner(problem_of(raw), refine=False).plan(0)
+    assert isinstance(initial, InitialPlan)
+    path = initial.trajectory.states[:, :3]
+    on_path = path[int(np.argmin(np.abs(path[:, 0] - 250.0)))]
+    raw["unknown_obstacles"] = [{"id": "wreck", "type": "sphere",
+                                 "center": on_path.tolist(), "radius": 8.0}]
     problem = problem_of(raw)
     # a 5 s re-planning budget: the repair, not the machine's load, is under test
-    mission = fly_mission(problem, InProcessPlanner(problem, replan_budget=5.0), 0)
+    planner = InProcessPlanner(problem, replan_budget=5.0, refine=False)
+    mission = fly_mission(problem, planner, 0)
     assert mission.status is MissionStatus.REACHED, mission.stats
     assert_arrived(raw, mission.states)
     assert_clear(raw, mission.t, mission.states)
