@@ -220,6 +220,11 @@ def run_replan(owner: str, request: dict[str, Any], budget_s: float) -> dict[str
     (``NOT_FOUND``, ``VERSION_CONFLICT``, ``INVALID_REQUEST``)."""
     store = _store()
     call = ReplanRequest.model_validate(request)
+    if call.state is not None:
+        # said, not ignored: LRK re-plans from the plan's own state at t for now
+        raise JobError("INVALID_REQUEST", "re-planning from a measured vehicle state is not"
+                       " supported yet: omit state (the re-plan starts from the plan's state"
+                       " at t)", "state")
     record = store.get(call.plan_id)
     if record is None or record.owner != owner:
         raise JobError("NOT_FOUND", f"no plan {call.plan_id!r}", "plan_id")

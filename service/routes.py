@@ -89,7 +89,7 @@ async def post_plan(body: PlanRequest, state: State,
         await asyncio.wait_for(asyncio.shield(asyncio.wrap_future(job.future)),
                                timeout=body.options.wait_s)
     except TimeoutError:
-        return _accepted(plan_id, "RUNNING", 1)
+        return _accepted(plan_id, "RUNNING" if job.future.running() else "PENDING", 1)
     record = await _record(state, plan_id, owner)
     if record is None:
         raise ApiError(500, "INTERNAL", "the plan finished but its record is missing")
@@ -113,8 +113,8 @@ async def get_plan(plan_id: str, state: State, owner: Owner,
     job = state.runner.job(plan_id)
     running = job is not None and job.owner == owner and not job.future.done()
     if record is None:
-        if running and version is None:
-            return _accepted(plan_id, "RUNNING", 1)
+        if running and version is None and job is not None:
+            return _accepted(plan_id, "RUNNING" if job.future.running() else "PENDING", 1)
         what = f"version {version} of plan" if version is not None else "plan"
         raise ApiError(404, "NOT_FOUND", f"no {what} {plan_id!r}", "plan_id")
     return JSONResponse(plan_body(record),

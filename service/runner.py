@@ -13,6 +13,7 @@ own budget, capped by ``settings.max_budget_s``).
 
 from __future__ import annotations
 
+import math
 import multiprocessing
 import threading
 import time
@@ -41,6 +42,7 @@ class Job:
     owner: str
     future: Future[str]
     submitted_s: float
+    budget_s: float
 
 
 class Runner:
@@ -76,14 +78,22 @@ class Runner:
         """Queue a plan (``QueueFullError`` when ``queue_limit`` plans are in flight)."""
         budget = min(float(options.get("time_budget_s", 30.0)), self.settings.max_budget_s)
         with self._lock:
-            if sum(not j.future.done() for j in self._jobs.values()) >= self.settings.queue_limit:
-                raise QueueFullError(max(1, round(budget)))
+            busy = [j for j in self._jobs.values() if not j.future.done()]
+            if len(busy) >= self.settings.queue_limit:
+                raise QueueFullError(self._soonest_end(busy))
             future = self._plans.submit(jobs.run_plan, plan_id, owner, scenario, options,
                                         budget)
-            job = Job(plan_id, owner, future, time.time())
+            job = Job(plan_id, owner, future, time.time(), budget)
             self._jobs[plan_id] = job
             self._forget_finished()
         return job
+
+    def _soonest_end(self, busy: list[Job]) -> int:
+        """Seconds (>= 1) until a slot is sure to free: the running jobs' budgets bound
+        them, and the first ``workers`` of them run now."""
+        now = time.time()
+        ends = sorted(j.submitted_s + j.budget_s - now for j in busy)
+        return max(1, math.ceil(ends[0])) if ends else 1
 
     def job(self, plan_id: str) -> Job | None:
         """The plan job of ``plan_id`` this process ran (None: none, or long finished)."""

@@ -115,6 +115,13 @@ class WireModel(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
 
+class ResponseModel(BaseModel):
+    """The base of what the service answers: unknown fields ignored (a newer server may
+    add some; deployed clients keep working), non-finite numbers rejected."""
+
+    model_config = ConfigDict(extra="ignore", allow_inf_nan=False)
+
+
 class Bounds(WireModel):
     """The axis-aligned box (m, NED) the vehicle stays in; ``max`` > ``min`` per axis."""
 
@@ -291,7 +298,7 @@ class PlanRequest(Scenario):
     options: PlanOptions = Field(default_factory=PlanOptions)
 
 
-class Controls(WireModel):
+class Controls(ResponseModel):
     """Actuator positions held until the next sample: fins (rad), thrust (N)."""
 
     rudder: float
@@ -299,7 +306,7 @@ class Controls(WireModel):
     thrust: float
 
 
-class Sample(WireModel):
+class Sample(ResponseModel):
     """One trajectory sample at ``t`` (s): ``position`` (m, NED), ``attitude`` (roll, pitch,
     yaw, rad), body-frame ``velocity`` over ground and ``velocity_water`` through the water
     (m/s), body ``rates`` (rad/s) and the ``controls`` held from ``t`` on."""
@@ -313,7 +320,7 @@ class Sample(WireModel):
     controls: Controls
 
 
-class Waypoint(WireModel):
+class Waypoint(ResponseModel):
     """A waypoint of the plan: ``position`` (m), heading ``yaw`` (rad), plan time ``t`` (s)."""
 
     position: Vector3
@@ -321,7 +328,7 @@ class Waypoint(WireModel):
     t: float
 
 
-class Plan(WireModel):
+class Plan(ResponseModel):
     """A plan (``GET /plans/{id}``, or ``POST /plan`` when done within ``wait_s``):
     ``status`` one of :data:`PLAN_STATUSES` (only ``EXACT`` is a success), ``refinement``
     one of :data:`REFINE_STATUSES`, the ``trajectory`` samples (0.1 s or less apart), the
@@ -337,7 +344,7 @@ class Plan(WireModel):
     stats: Stats
 
 
-class PlanAccepted(WireModel):
+class PlanAccepted(ResponseModel):
     """A plan still in work (202): fetch it from ``location`` (``/plans/{plan_id}``);
     ``version`` None until its first version exists."""
 
@@ -412,7 +419,7 @@ class ReplanRequest(WireModel):
     moving: Annotated[list[MovingReport], Field(max_length=MAX_UPDATES)] = []
 
 
-class ReplanResponse(WireModel):
+class ReplanResponse(ResponseModel):
     """A re-plan's answer: the plan's new ``version`` (the same for ``STILL_VALID``), the
     ``method`` that gave it, and the new plan's samples from ``section_from_t`` (s) on
     (``section``; empty and None for ``STILL_VALID``), with the call's ``stats``."""
@@ -426,7 +433,7 @@ class ReplanResponse(WireModel):
     stats: Stats = {}
 
 
-class ErrorDetail(WireModel):
+class ErrorDetail(ResponseModel):
     """An error: ``code`` (one of :data:`ERROR_CODES`), a ``message``, the request
     ``field`` it concerns (a JSON path) and the ``request_id`` to quote."""
 
@@ -436,7 +443,7 @@ class ErrorDetail(WireModel):
     request_id: str | None = None
 
 
-class ErrorBody(WireModel):
+class ErrorBody(ResponseModel):
     """The body of every error response."""
 
     error: ErrorDetail

@@ -13,13 +13,6 @@ raised so that the queued plans are not refused 503.
 
 from __future__ import annotations
 
-import contextlib
-import os
-import signal
-import socket
-import subprocess
-import sys
-import time
 from collections.abc import Iterator
 from datetime import timedelta
 from pathlib import Path
@@ -27,101 +20,18 @@ from typing import Any
 
 import httpx
 import pytest
+import schemathesis
+from hypothesis import HealthCheck, settings
+from schemathesis.checks import not_a_server_error
+from schemathesis.config import SchemathesisConfig
 
-schemathesis = pytest.importorskip("schemathesis")
-
-from hypothesis import HealthCheck, settings  # noqa: E402
-from schemathesis.checks import not_a_server_error  # noqa: E402
-from schemathesis.config import SchemathesisConfig  # noqa: E402
+from rksp.service.launch import ServerProcess as Server
 
 ROOT = Path(__file__).resolve().parents[2]
 #: fuzzed cases per operation; the wall time of one case (the request and its check)
 MAX_EXAMPLES, DEADLINE = 25, timedelta(seconds=10)
 #: s, the cap on a generated plan's budget
 MAX_BUDGET_S = 1.0
-
-
-def _free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return int(sock.getsockname()[1])
-
-
-class Server:
-    """``rksp serve`` in a subprocess with its own data directory and ``env`` on top of
-    the caller's environment without its ``RKSP_*`` variables."""
-
-    def __init__(self, data_dir: Path, env: dict[str, str]) -> None:
-        self.data_dir = data_dir
-        self.env = env
-        self.port = _free_port()
-        self.url = f"http://127.0.0.1:{self.port}"
-        self.log = data_dir / "server.log"
-        self.process: subprocess.Popen[bytes] | None = None
-
-    def start(self) -> None:
-        env = {k: v for k, v in os.environ.items() if not k.startswith("RKSP_")}
-        env.update(RKSP_DATA_DIR=str(self.data_dir), **self.env)
-        with self.log.open("ab") as log:     # a file, not a pipe: tracebacks cannot block it
-            self.process = subprocess.Popen(
-                [sys.executable, "-m", "rksp.service.cli", "serve", "--port", str(self.port)],
-                cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=log)
-        deadline = time.monotonic() + 120.0
-        while time.monotonic() < deadline:
-            try:
-                if httpx.get(f"{self.url}/readyz", timeout=2.0).status_code == 200:
-                    return
-            except httpx.TransportError:
-                pass
-            if self.process.poll() is not None:
-                raise RuntimeError(self.log.read_text(errors="replace"))
-            time.sleep(0.5)
-        raise RuntimeError("the server did not get ready in 120 s")
-
-    def stop(self) -> None:
-        if self.process is not None:
-            children = _descendants(self.process.pid)
-            self.process.terminate()
-            try:
-                self.process.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                self.process.kill()
-                self.process.wait(timeout=30)
-            self.process = None
-            _reap(children)
-
-
-def _descendants(pid: int) -> list[int]:
-    """The processes under ``pid`` (Linux ``/proc``; none elsewhere)."""
-    found: list[int] = []
-    for children in Path(f"/proc/{pid}/task").glob("*/children"):
-        try:
-            kids = [int(k) for k in children.read_text().split()]
-        except (OSError, ValueError):
-            continue
-        for kid in kids:
-            found += [kid, *_descendants(kid)]
-    return found
-
-
-def _reap(pids: list[int], grace_s: float = 5.0) -> None:
-    """Kill those of ``pids`` (the stopped server's worker processes) still alive after
-    ``grace_s``: the server leaves them behind when it stops."""
-    deadline = time.monotonic() + grace_s
-    while pids and time.monotonic() < deadline:
-        pids = [pid for pid in pids if _alive(pid)]
-        time.sleep(0.2)
-    for pid in pids:
-        with contextlib.suppress(ProcessLookupError):
-            os.kill(pid, signal.SIGKILL)
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    return True
 
 
 @pytest.fixture(scope="module")

@@ -75,6 +75,17 @@ def test_a_replan_around_a_dropped_sphere_gives_a_new_version_that_avoids_it(
     assert stale.json()["error"]["field"] == "version"
 
 
+def test_a_replan_from_a_measured_state_is_refused_not_ignored(
+        server: Server, planned: dict[str, Any]) -> None:
+    sample = planned["trajectory"][100]
+    state = {k: sample[k] for k in ("position", "attitude", "velocity", "rates")}
+    body = {"plan_id": planned["plan_id"], "version": 1, "t": 10.0, "state": state}
+    response = httpx.post(f"{server.url}/replan", json=body, timeout=60.0)
+    assert response.status_code == 422
+    assert response.json()["error"]["field"] == "state"
+    assert "not supported yet" in response.json()["error"]["message"]
+
+
 @pytest.mark.parametrize(("mutate", "field"), [
     (lambda b: b["goal"].update(radius=-2.0), "goal.radius"),
     (lambda b: b["bounds"].update(min=[0.0, 0.0]), "bounds.min"),

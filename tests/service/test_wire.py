@@ -201,7 +201,7 @@ def test_plan_refuses_non_finite_stats() -> None:
 def test_error_body_and_codes() -> None:
     body = ErrorBody.model_validate({"error": {"code": wire.NOT_FOUND, "message": "no plan"}})
     assert body.error.field is None and body.error.request_id is None
-    assert len(set(wire.ERROR_CODES)) == 7
+    assert len(set(wire.ERROR_CODES)) == len(wire.ERROR_CODES) == 8
     assert all(code == code.upper() for code in wire.ERROR_CODES)
 
 

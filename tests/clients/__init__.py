@@ -1,0 +1,1 @@
+"""Tests of the client SDK (rksp_client)."""
