@@ -12,6 +12,9 @@ waiting on that plan.  Events (each a JSON object with an ``event`` name):
 - ``refined``: NPO's answer is stored (``version``, ``refinement``);
 - ``done``: the job ended (``status``: the plan status, or ``CANCELLED``).
 
+Each event carries its index in the plan's history as its SSE ``id``; a
+stream opened with ``Last-Event-ID: N`` starts after event N.
+
 Cancellation flags are files ``DATA_DIR/cancelled/{plan_id}``, which the
 worker's deadline looks at (at most every ``CANCEL_POLL_S``).
 """
@@ -67,22 +70,24 @@ class EventHub:
         with self._lock:
             return list(self._history.get(plan_id, ()))
 
-    async def stream(self, plan_id: str) -> AsyncIterator[dict[str, Any] | None]:
-        """The plan's events, past ones first, until ``done``; None after
+    async def stream(self, plan_id: str, after: int = -1
+                     ) -> AsyncIterator[tuple[int, dict[str, Any]] | None]:
+        """The plan's events as ``(index, event)``, past ones first (those after index
+        ``after``: a client resuming with ``Last-Event-ID``), until ``done``; None after
         ``HEARTBEAT_S`` of silence (a keep-alive)."""
         loop, flag = asyncio.get_running_loop(), asyncio.Event()
         with self._lock:
             self._waiters.setdefault(plan_id, []).append((loop, flag))
-        sent = 0
+        sent = max(after + 1, 0)
         try:
             while True:
                 flag.clear()
                 events = self.events(plan_id)
-                for event in events[sent:]:
-                    yield event
-                    if event.get("event") == "done":
+                for index in range(sent, len(events)):
+                    yield index, events[index]
+                    if events[index].get("event") == "done":
                         return
-                sent = len(events)
+                sent = max(sent, len(events))
                 try:
                     await asyncio.wait_for(flag.wait(), HEARTBEAT_S)
                 except TimeoutError:

@@ -21,7 +21,7 @@ from collections.abc import AsyncIterator
 from concurrent.futures import Future
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Query
+from fastapi import APIRouter, Header, Query
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import JSONResponse, PlainTextResponse, Response, StreamingResponse
 
@@ -96,6 +96,14 @@ async def post_plan(body: PlanRequest, state: State,
     return JSONResponse(plan_body(record), headers={"X-Plan-State": "done"})
 
 
+def _failure(job: Job) -> str | None:
+    """Why a finished job raised (its exception's text), or None."""
+    if not job.future.done() or job.future.cancelled():
+        return None
+    error = job.future.exception()
+    return None if error is None else f"{type(error).__name__}: {error}"
+
+
 def _count_plan(state: ServiceState, done: Future[str]) -> None:
     """Count a finished plan job by its final status (a crashed one as ``FAILED``)."""
     status = "CANCELLED" if done.cancelled() else (
@@ -115,6 +123,10 @@ async def get_plan(plan_id: str, state: State, owner: Owner,
     if record is None:
         if running and version is None and job is not None:
             return _accepted(plan_id, "RUNNING" if job.future.running() else "PENDING", 1)
+        failure = _failure(job) if job is not None and job.owner == owner else None
+        if failure is not None:
+            raise ApiError(500, "INTERNAL", f"the planning job of {plan_id!r} failed and"
+                           f" stored no plan: {failure}", "plan_id")
         what = f"version {version} of plan" if version is not None else "plan"
         raise ApiError(404, "NOT_FOUND", f"no {what} {plan_id!r}", "plan_id")
     return JSONResponse(plan_body(record),
@@ -146,30 +158,36 @@ async def delete_plan(plan_id: str, state: State, owner: Owner) -> Response:
 
 @router.get("/plans/{plan_id}/events", responses=ERRORS,
             response_class=StreamingResponse)
-async def plan_events(plan_id: str, state: State, owner: Owner) -> StreamingResponse:
+async def plan_events(plan_id: str, state: State, owner: Owner,
+                      last_event_id: Annotated[int, Header(ge=-1)] = -1) -> StreamingResponse:
     """Server-sent events of a plan's progress (:mod:`rksp.service.events`): past ones
-    first, until ``done``."""
+    first (after ``Last-Event-ID``), until ``done``."""
     job = _owned_job(state, plan_id, owner)
     if job is None:
         record = await _record(state, plan_id, owner)
         if record is None:
             raise ApiError(404, "NOT_FOUND", f"no plan {plan_id!r}", "plan_id")
-        finished = {"event": "done", "status": record.status, "version": record.version}
-        return StreamingResponse(_sse(_once(finished)), media_type="text/event-stream")
-    return StreamingResponse(_sse(state.runner.events.stream(plan_id)),
+        history = state.runner.events.events(plan_id) or [
+            {"event": "done", "status": record.status, "version": record.version}]
+        return StreamingResponse(_sse(_replay(history, last_event_id)),
+                                 media_type="text/event-stream")
+    return StreamingResponse(_sse(state.runner.events.stream(plan_id, last_event_id)),
                              media_type="text/event-stream")
 
 
-async def _once(event: dict[str, Any]) -> AsyncIterator[dict[str, Any] | None]:
-    yield event
+async def _replay(history: list[dict[str, Any]], after: int
+                  ) -> AsyncIterator[tuple[int, dict[str, Any]] | None]:
+    for index in range(max(after + 1, 0), len(history)):
+        yield index, history[index]
 
 
-async def _sse(events: AsyncIterator[dict[str, Any] | None]) -> AsyncIterator[str]:
-    async for event in events:
-        if event is None:
+async def _sse(events: AsyncIterator[tuple[int, dict[str, Any]] | None]) -> AsyncIterator[str]:
+    async for item in events:
+        if item is None:
             yield ": keep-alive\n\n"
         else:
-            yield f"event: {event['event']}\ndata: {json.dumps(event)}\n\n"
+            index, event = item
+            yield f"id: {index}\nevent: {event['event']}\ndata: {json.dumps(event)}\n\n"
 
 
 @router.post("/replan", response_model=ReplanResponse, responses=ERRORS)

@@ -22,14 +22,19 @@ def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
     running.stop()
 
 
-def _events(server: Server, plan_id: str) -> list[dict[str, Any]]:
+def _events(server: Server, plan_id: str, last_id: int | None = None,
+            ids: list[int] | None = None) -> list[dict[str, Any]]:
     events: list[dict[str, Any]] = []
-    with httpx.stream("GET", f"{server.url}/plans/{plan_id}/events", timeout=120.0) as reply:
+    headers = {} if last_id is None else {"Last-Event-ID": str(last_id)}
+    with httpx.stream("GET", f"{server.url}/plans/{plan_id}/events", timeout=120.0,
+                      headers=headers) as reply:
         assert reply.status_code == 200
         assert reply.headers["content-type"].startswith("text/event-stream")
         name = None
         for line in reply.iter_lines():
-            if line.startswith("event: "):
+            if line.startswith("id: ") and ids is not None:
+                ids.append(int(line[4:]))
+            elif line.startswith("event: "):
                 name = line[7:]
             elif line.startswith("data: "):
                 event = json.loads(line[6:])
@@ -53,9 +58,12 @@ def test_the_events_stream_the_tree_then_the_first_path_then_the_refinement(
     assert all(e["vertices"] >= 1 and e["budget_s"] == 15.0 for e in growth)
     assert [e["iterations"] for e in growth] == sorted(e["iterations"] for e in growth)
     assert events[-1]["status"] == "EXACT"
-    # a finished plan's stream is its end at once
-    again = _events(server, accepted.json()["plan_id"])
-    assert [e["event"] for e in again][-1] == "done"
+    # a finished plan's stream replays its history; Last-Event-ID resumes after an event
+    ids: list[int] = []
+    again = _events(server, accepted.json()["plan_id"], ids=ids)
+    assert again == events and ids == list(range(len(events)))
+    resumed = _events(server, accepted.json()["plan_id"], last_id=len(events) - 3)
+    assert resumed == events[-2:]
 
 
 def test_a_cancelled_plan_stops_and_says_so(server: Server) -> None:
