@@ -31,6 +31,7 @@ from rksp.dynamics.tracking import warm_up_tracker
 from rksp.planner.core.deadline import Deadline
 from rksp.planner.core.outcome import Rejection, ReplanStatus
 from rksp.planner.core.problem import PlanningProblem
+from rksp.planner.core.trajectory import json_value
 from rksp.planner.lrk.replanner import Replanner
 from rksp.planner.pipeline import PlanResult, plan
 from rksp.planner.rkp.planner import RKPProgress, RKPSettings
@@ -112,7 +113,6 @@ def plan_record(plan_id: str, owner: str, version: int, result: PlanResult,
                 updates: list[dict[str, Any]] | None = None) -> PlanRecord:
     """A planning result as a stored version."""
     trajectory = result.trajectory
-    payload = result.to_json()
     now = time.time()
     return PlanRecord(
         plan_id=plan_id, owner=owner, version=version, status=result.status.value,
@@ -121,7 +121,8 @@ def plan_record(plan_id: str, owner: str, version: int, result: PlanResult,
         states=trajectory.states if trajectory is not None else np.zeros((0, 12)),
         controls=trajectory.controls if trajectory is not None else np.zeros((0, 3)),
         velocity_water=None if trajectory is None else trajectory.velocity_water,
-        waypoints=payload["waypoints"], stats=payload["stats"], scenario=scenario,
+        waypoints=[] if result.waypoints is None else result.waypoints.to_list(),
+        stats=json_value(result.stats), scenario=scenario,
         options=options, updates=updates or [], created_s=now, updated_s=now)
 
 

@@ -45,7 +45,9 @@ def _events(server: Server, plan_id: str, last_id: int | None = None,
 
 def test_the_events_stream_the_tree_then_the_first_path_then_the_refinement(
         server: Server) -> None:
-    body = {**builtin_scenario("narrow-passage"),
+    # the maze: RKP grows for seconds (narrow-passage's tree can reach the goal within
+    # the 0.5 s between two progress reports)
+    body = {**builtin_scenario("maze-like"),
             "options": {"seed": 0, "wait_s": 0.0, "time_budget_s": 15.0}}
     accepted = httpx.post(f"{server.url}/plan", json=body, timeout=30.0)
     assert accepted.status_code == 202, accepted.text

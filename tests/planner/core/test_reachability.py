@@ -179,7 +179,7 @@ class _CellField(CurrentField):
         self.size = (high - low) / np.array(values.shape[:3])
 
     def symbolic(self, position: Expr) -> Expr:
-        raise NotImplementedError
+        raise NotImplementedError("a numpy-only test field: the reachability check calls at()")
 
     def _at(self, positions: np.ndarray) -> np.ndarray:
         cell = np.floor((positions - self.low) / self.size).astype(int)
