@@ -28,7 +28,7 @@ from rksp.service.errors import (
     request_id,
 )
 from rksp.service.metrics import Metrics
-from rksp.service.runner import Runner
+from rksp.service.runner import PlanRunner, open_runner
 from rksp.service.settings import Settings
 from rksp.service.store import SessionStore, open_store
 
@@ -40,7 +40,7 @@ class ServiceState:
 
     settings: Settings
     store: SessionStore
-    runner: Runner
+    runner: PlanRunner
     warm_up_s: list[float]
     metrics: Metrics
 
@@ -79,7 +79,7 @@ def create_app(settings: Settings) -> FastAPI:
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         settings.data_dir.mkdir(parents=True, exist_ok=True)
         store = open_store(settings.data_dir, settings.redis_url, settings.session_ttl_s)
-        runner = Runner(settings)
+        runner = open_runner(settings, lambda status: metrics.plans.labels(status).inc())
         warm = await run_in_threadpool(runner.warm)
         app.state.rksp = ServiceState(settings, store, runner, warm, metrics)
         try:

@@ -42,6 +42,7 @@ class EventHub:
         self._queue = queue
         self._lock = threading.Lock()
         self._history: OrderedDict[str, deque[dict[str, Any]]] = OrderedDict()
+        self._counts: dict[str, int] = {}   # every event a plan ever had (history: the last)
         self._waiters: dict[str, list[tuple[asyncio.AbstractEventLoop, asyncio.Event]]] = {}
         self._thread = threading.Thread(target=self._pump, name="rksp-events", daemon=True)
         self._thread.start()
@@ -58,17 +59,25 @@ class EventHub:
         with self._lock:
             history = self._history.setdefault(plan_id, deque(maxlen=HISTORY))
             history.append(event)
+            self._counts[plan_id] = self._counts.get(plan_id, 0) + 1
             self._history.move_to_end(plan_id)
             while len(self._history) > PLANS_KEPT:
-                self._history.popitem(last=False)
+                dropped, _ = self._history.popitem(last=False)
+                self._counts.pop(dropped, None)
             waiters = list(self._waiters.get(plan_id, []))
         for loop, flag in waiters:
             loop.call_soon_threadsafe(flag.set)
 
     def events(self, plan_id: str) -> list[dict[str, Any]]:
-        """The events of ``plan_id`` so far."""
+        """The events of ``plan_id`` kept (the last ``HISTORY``)."""
+        return [event for _, event in self.indexed(plan_id)]
+
+    def indexed(self, plan_id: str) -> list[tuple[int, dict[str, Any]]]:
+        """The kept events of ``plan_id`` with their index among all it ever had."""
         with self._lock:
-            return list(self._history.get(plan_id, ()))
+            kept = list(self._history.get(plan_id, ()))
+            first = self._counts.get(plan_id, 0) - len(kept)
+        return [(first + i, event) for i, event in enumerate(kept)]
 
     async def stream(self, plan_id: str, after: int = -1
                      ) -> AsyncIterator[tuple[int, dict[str, Any]] | None]:
@@ -82,12 +91,13 @@ class EventHub:
         try:
             while True:
                 flag.clear()
-                events = self.events(plan_id)
-                for index in range(sent, len(events)):
-                    yield index, events[index]
-                    if events[index].get("event") == "done":
+                fresh = [(i, e) for i, e in self.indexed(plan_id) if i >= sent]
+                for index, event in fresh:
+                    yield index, event
+                    if event.get("event") == "done":
                         return
-                sent = max(sent, len(events))
+                if fresh:
+                    sent = fresh[-1][0] + 1
                 try:
                     await asyncio.wait_for(flag.wait(), HEARTBEAT_S)
                 except TimeoutError:

@@ -20,6 +20,7 @@ from __future__ import annotations
 import dataclasses
 import time
 from collections import OrderedDict
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -57,15 +58,26 @@ class JobError(Exception):
         return (JobError, (self.code, self.message, self.field))
 
 
+def _flag_file_check(data_dir: Path) -> Callable[[str], Callable[[], bool]]:
+    return lambda plan_id: cancelled_check(cancel_flag(data_dir, plan_id))
+
+
 @dataclass
 class WorkerState:
-    """A worker process's store and warm re-planners."""
+    """A worker process's store, progress sink, cancellation look-up and warm
+    re-planners.
+
+    ``events`` is where :func:`run_plan` puts ``(plan_id, event)`` (a process queue
+    of the embedded runner, or :class:`rksp.service.events_redis.RedisEventSink`);
+    ``cancelled(plan_id)`` gives the predicate a plan's deadline asks.
+    """
 
     store: SessionStore | None = None
     replanners: OrderedDict[str, Replanner] = field(default_factory=OrderedDict)
     warm_s: float | None = None
     events: Any = None
-    data_dir: Path = Path(".")
+    cancelled: Callable[[str], Callable[[], bool]] = field(
+        default_factory=lambda: _flag_file_check(Path(".")))
 
 
 _WORKER = WorkerState()
@@ -73,11 +85,17 @@ _WORKER = WorkerState()
 
 def init_worker(data_dir: str, redis_url: str | None, ttl_s: float,
                 events: Any = None) -> None:
-    """Process initialiser: open the store, keep the progress queue (``events``: where
-    :func:`run_plan` puts ``(plan_id, event)``), and warm the compiled model."""
+    """Process initialiser of the embedded pools: open the store, keep the progress
+    queue, look for cancellation flags in ``data_dir``, and warm the compiled model."""
     _WORKER.store = open_store(Path(data_dir), redis_url, ttl_s)
-    _WORKER.events, _WORKER.data_dir = events, Path(data_dir)
+    _WORKER.events, _WORKER.cancelled = events, _flag_file_check(Path(data_dir))
     _WORKER.warm_s = warm_up()
+
+
+def configure_worker(store: SessionStore, events: Any,
+                     cancelled: Callable[[str], Callable[[], bool]]) -> None:
+    """Set this process up as a scale-out worker (``rksp worker``) before it warms up."""
+    _WORKER.store, _WORKER.events, _WORKER.cancelled = store, events, cancelled
 
 
 def _emit(plan_id: str, event: dict[str, Any]) -> None:
@@ -163,12 +181,16 @@ def run_plan(plan_id: str, owner: str, scenario: dict[str, Any], options: dict[s
     problem = problem_from(scenario, options)
     if isinstance(problem, Rejection):
         record = rejected_record(plan_id, owner, problem, scenario, options)
-        store.create(record)
+        if store.latest_version(plan_id) is None:
+            store.create(record)
         _emit(plan_id, {"event": "done", "status": record.status, "version": 1})
         return record.status
-    versions: list[int] = []
+    # a re-run of a job whose worker died may find that attempt's first path stored
+    versions: list[int] = [1] if store.latest_version(plan_id) is not None else []
 
     def keep_first(result: PlanResult) -> None:
+        if versions:
+            return
         store.create(plan_record(plan_id, owner, 1, result, scenario, options))
         versions.append(1)
         _emit(plan_id, {"event": "first_path", "version": 1,
@@ -180,7 +202,7 @@ def run_plan(plan_id: str, owner: str, scenario: dict[str, Any], options: dict[s
                         "budget_s": budget_s})
 
     refine = bool(options.get("refine", True))
-    deadline = Deadline.after(budget_s, cancelled_check(cancel_flag(_WORKER.data_dir, plan_id)))
+    deadline = Deadline.after(budget_s, _WORKER.cancelled(plan_id))
     result = plan(problem, RKPSettings(seed=int(options.get("seed", 0))), deadline,
                   refine=refine, on_first_path=keep_first if refine else None, progress=tell)
     record = plan_record(plan_id, owner, len(versions) + 1, result, scenario, options)

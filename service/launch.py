@@ -1,4 +1,4 @@
-"""``rksp serve`` as a child process: start it, wait until it is ready, stop it cleanly.
+"""``rksp serve`` and ``rksp worker`` as child processes: start, wait until ready, stop.
 
 For whatever needs a real server on loopback (the end-to-end tests, the service
 benchmark, a notebook): :class:`ServerProcess` runs ``python -m rksp.service.cli
@@ -6,7 +6,9 @@ serve`` on a free port with its own data directory and ``RKSP_*`` settings (the
 caller's own ``RKSP_*`` variables are not passed on, so a test's server is
 what the test says), logs its stderr to a file (a pipe nobody reads would
 block it), waits for ``/readyz``, and on :meth:`ServerProcess.stop` terminates
-it and reaps any worker process it left (Linux ``/proc``).
+it and reaps any worker process it left (Linux ``/proc``).  :class:`WorkerProcess`
+runs ``python -m rksp.service.worker`` (a scale-out worker; :meth:`WorkerProcess.
+kill` takes its work horse down with it, as a lost machine would).
 """
 
 from __future__ import annotations
@@ -92,6 +94,60 @@ class ServerProcess:
             self.process.wait(timeout=30)
         self.process = None
         reap(children)
+
+
+
+class WorkerProcess:
+    """A ``rksp worker`` child named ``name`` with the ``RKSP_*`` settings ``env``
+    (which must name ``RKSP_REDIS_URL``), logging to ``log``."""
+
+    def __init__(self, name: str, env: Mapping[str, str], log: Path,
+                 ready_timeout_s: float = 180.0) -> None:
+        self.name, self.env, self.log = name, dict(env), Path(log)
+        self.ready_timeout_s = ready_timeout_s
+        self.process: subprocess.Popen[bytes] | None = None
+
+    def start(self) -> float:
+        """Start the worker and wait until it serves the queue; the seconds that took."""
+        self.log.parent.mkdir(parents=True, exist_ok=True)
+        env = {k: v for k, v in os.environ.items() if not k.startswith("RKSP_")}
+        env.update(self.env)
+        started = time.perf_counter()
+        offset = self.log.stat().st_size if self.log.exists() else 0
+        with self.log.open("ab") as log:
+            self.process = subprocess.Popen(
+                [sys.executable, "-m", "rksp.service.worker", "--name", self.name],
+                env=env, stdout=log, stderr=log)
+        while time.perf_counter() - started < self.ready_timeout_s:
+            with self.log.open("rb") as log:
+                log.seek(offset)
+                if b"Listening on" in log.read():
+                    return time.perf_counter() - started
+            if self.process.poll() is not None:
+                raise RuntimeError(f"the worker exited:\n{self.log.read_text(errors='replace')}")
+            time.sleep(0.05)
+        self.kill()
+        raise RuntimeError(f"the worker was not ready in {self.ready_timeout_s:g} s")
+
+    def kill(self) -> None:
+        """SIGKILL the worker and its work horse, as a lost machine would (the horse has
+        a session of its own: RQ calls ``setsid``)."""
+        if self.process is None:
+            return
+        for pid in [*descendants(self.process.pid), self.process.pid]:
+            with contextlib.suppress(OSError):
+                os.kill(pid, signal.SIGKILL)
+        self.process.wait(timeout=30)
+        self.process = None
+
+    def stop(self) -> None:
+        """Stop the worker (SIGTERM: RQ's warm shut-down; killed after 30 s)."""
+        if self.process is None:
+            return
+        self.process.terminate()
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            self.process.wait(timeout=30)
+        self.kill()
 
 
 def descendants(pid: int) -> list[int]:

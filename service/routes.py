@@ -18,7 +18,6 @@ import asyncio
 import json
 import uuid
 from collections.abc import AsyncIterator
-from concurrent.futures import Future
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Header, Query
@@ -29,7 +28,7 @@ from rksp.service.app import Owner, ServiceState, State
 from rksp.service.convert import scenario_dict
 from rksp.service.errors import ApiError
 from rksp.service.jobs import JobError, cancelled_record
-from rksp.service.runner import Job, QueueFullError
+from rksp.service.runner import JobView, QueueFullError
 from rksp.service.store import PlanRecord
 from rksp_client.types import (
     ErrorBody,
@@ -80,35 +79,26 @@ async def post_plan(body: PlanRequest, state: State,
     plan_id = uuid.uuid4().hex
     options = body.options.model_dump()
     try:
-        job = state.runner.submit_plan(plan_id, owner, scenario_dict(body), options)
-        job.future.add_done_callback(lambda done: _count_plan(state, done))
+        await run_in_threadpool(state.runner.submit_plan, plan_id, owner,
+                                scenario_dict(body), options)
     except QueueFullError as err:
         raise ApiError(503, "OVERLOADED", str(err),
                        headers={"Retry-After": str(err.retry_after_s)}) from None
-    try:
-        await asyncio.wait_for(asyncio.shield(asyncio.wrap_future(job.future)),
-                               timeout=body.options.wait_s)
-    except TimeoutError:
-        return _accepted(plan_id, "RUNNING" if job.future.running() else "PENDING", 1)
+    if not await state.runner.wait(plan_id, body.options.wait_s):
+        view = await run_in_threadpool(state.runner.view, plan_id)
+        return _accepted(plan_id, view.state if view is not None else "PENDING", 1)
     record = await _record(state, plan_id, owner)
     if record is None:
-        raise ApiError(500, "INTERNAL", "the plan finished but its record is missing")
+        view = await run_in_threadpool(state.runner.view, plan_id)
+        failure = view.failure if view is not None else None
+        raise ApiError(500, "INTERNAL", f"the planning job of {plan_id!r} ended without"
+                       f" storing a plan: {failure or 'no reason known'}", "plan_id")
     return JSONResponse(plan_body(record), headers={"X-Plan-State": "done"})
 
 
-def _failure(job: Job) -> str | None:
-    """Why a finished job raised (its exception's text), or None."""
-    if not job.future.done() or job.future.cancelled():
-        return None
-    error = job.future.exception()
-    return None if error is None else f"{type(error).__name__}: {error}"
-
-
-def _count_plan(state: ServiceState, done: Future[str]) -> None:
-    """Count a finished plan job by its final status (a crashed one as ``FAILED``)."""
-    status = "CANCELLED" if done.cancelled() else (
-        "FAILED" if done.exception() is not None else done.result())
-    state.metrics.plans.labels(status).inc()
+async def _owned_view(state: ServiceState, plan_id: str, owner: str) -> JobView | None:
+    view = await run_in_threadpool(state.runner.view, plan_id)
+    return view if view is not None and view.owner == owner else None
 
 
 @router.get("/plans/{plan_id}", response_model=Plan, responses={
@@ -118,33 +108,27 @@ async def get_plan(plan_id: str, state: State, owner: Owner,
                    ) -> JSONResponse:
     """A version of a plan (default the latest)."""
     record = await _record(state, plan_id, owner, version)
-    job = state.runner.job(plan_id)
-    running = job is not None and job.owner == owner and not job.future.done()
+    view = await _owned_view(state, plan_id, owner)
+    running = view is not None and view.active
     if record is None:
-        if running and version is None and job is not None:
-            return _accepted(plan_id, "RUNNING" if job.future.running() else "PENDING", 1)
-        failure = _failure(job) if job is not None and job.owner == owner else None
-        if failure is not None:
+        if running and version is None and view is not None:
+            return _accepted(plan_id, view.state, 1)
+        if view is not None and view.state == "FAILED":
             raise ApiError(500, "INTERNAL", f"the planning job of {plan_id!r} failed and"
-                           f" stored no plan: {failure}", "plan_id")
+                           f" stored no plan: {view.failure}", "plan_id")
         what = f"version {version} of plan" if version is not None else "plan"
         raise ApiError(404, "NOT_FOUND", f"no {what} {plan_id!r}", "plan_id")
     return JSONResponse(plan_body(record),
                         headers={"X-Plan-State": "running" if running else "done"})
 
 
-def _owned_job(state: ServiceState, plan_id: str, owner: str) -> Job | None:
-    job = state.runner.job(plan_id)
-    return job if job is not None and job.owner == owner else None
-
-
 @router.delete("/plans/{plan_id}", status_code=202, responses=ERRORS)
 async def delete_plan(plan_id: str, state: State, owner: Owner) -> Response:
     """Cancel a plan still in work (202: the worker stops, the plan reports
     ``CANCELLED``), or delete a finished plan's session (204)."""
-    job = _owned_job(state, plan_id, owner)
-    if job is not None and not job.future.done():
-        if state.runner.cancel(plan_id):
+    view = await _owned_view(state, plan_id, owner)
+    if view is not None and view.active:
+        if await run_in_threadpool(state.runner.cancel, plan_id):
             # it had not started: nothing runs, so the cancelled plan is recorded here
             await run_in_threadpool(state.store.create, cancelled_record(plan_id, owner))
             state.runner.events.publish(plan_id, {"event": "done", "status": "CANCELLED",
@@ -162,23 +146,33 @@ async def plan_events(plan_id: str, state: State, owner: Owner,
                       last_event_id: Annotated[int, Header(ge=-1)] = -1) -> StreamingResponse:
     """Server-sent events of a plan's progress (:mod:`rksp.service.events`): past ones
     first (after ``Last-Event-ID``), until ``done``."""
-    job = _owned_job(state, plan_id, owner)
-    if job is None:
+    view = await _owned_view(state, plan_id, owner)
+    if view is None or not view.active:
         record = await _record(state, plan_id, owner)
-        if record is None:
+        if record is None and view is None:
             raise ApiError(404, "NOT_FOUND", f"no plan {plan_id!r}", "plan_id")
-        history = state.runner.events.events(plan_id) or [
-            {"event": "done", "status": record.status, "version": record.version}]
+        history = await run_in_threadpool(state.runner.events.indexed, plan_id)
+        if not any(event.get("event") == "done" for _, event in history):
+            # events long dropped, or a job that died: end the stream with what is known
+            history.append((history[-1][0] + 1 if history else 0, _final_event(record, view)))
         return StreamingResponse(_sse(_replay(history, last_event_id)),
                                  media_type="text/event-stream")
     return StreamingResponse(_sse(state.runner.events.stream(plan_id, last_event_id)),
                              media_type="text/event-stream")
 
 
-async def _replay(history: list[dict[str, Any]], after: int
+def _final_event(record: PlanRecord | None, view: JobView | None) -> dict[str, Any]:
+    if record is not None:
+        return {"event": "done", "status": record.status, "version": record.version}
+    return {"event": "done", "status": "FAILED",
+            "message": view.failure if view is not None else None}
+
+
+async def _replay(history: list[tuple[int, dict[str, Any]]], after: int
                   ) -> AsyncIterator[tuple[int, dict[str, Any]] | None]:
-    for index in range(max(after + 1, 0), len(history)):
-        yield index, history[index]
+    for index, event in history:
+        if index > after:
+            yield index, event
 
 
 async def _sse(events: AsyncIterator[tuple[int, dict[str, Any]] | None]) -> AsyncIterator[str]:

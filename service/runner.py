@@ -9,17 +9,24 @@ server's threads or sockets.  At most ``settings.queue_limit`` plans wait or
 run; one more is refused (:class:`QueueFullError`, answered 503 with
 ``Retry-After``).  The deadline is enforced inside the work (the planner's
 own budget, capped by ``settings.max_budget_s``).
+
+With ``RKSP_REDIS_URL`` set, :func:`open_runner` gives the scale-out runner of
+:mod:`rksp.service.runner_rq` instead (plans through RQ to ``rksp worker``
+processes); both answer the routes through the same methods and
+:class:`JobView`.
 """
 
 from __future__ import annotations
 
+import asyncio
 import math
 import multiprocessing
 import threading
 import time
+from collections.abc import Callable
 from concurrent.futures import Future, ProcessPoolExecutor
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 from rksp.service import jobs
 from rksp.service.events import EventHub, cancel_flag
@@ -32,6 +39,60 @@ class QueueFullError(Exception):
     def __init__(self, retry_after_s: int) -> None:
         super().__init__(f"the planning queue is full; retry after {retry_after_s} s")
         self.retry_after_s = retry_after_s
+
+
+#: job states as the API reports them
+PENDING, RUNNING, FINISHED, FAILED, CANCELLED = (
+    "PENDING", "RUNNING", "FINISHED", "FAILED", "CANCELLED")
+
+
+@dataclass(frozen=True)
+class JobView:
+    """A plan job as any API replica sees it: whose it is, its state (one of
+    ``PENDING RUNNING FINISHED FAILED CANCELLED``) and, when it failed, why."""
+
+    plan_id: str
+    owner: str
+    state: str
+    failure: str | None = None
+
+    @property
+    def active(self) -> bool:
+        """Waiting or running."""
+        return self.state in (PENDING, RUNNING)
+
+
+class PlanRunner(Protocol):
+    """What the routes need of a runner (embedded or scale-out)."""
+
+    events: Any
+
+    def warm(self) -> list[float]: ...
+    def queue_depth(self) -> int: ...
+    def submit_plan(self, plan_id: str, owner: str, scenario: dict[str, Any],
+                    options: dict[str, Any]) -> None: ...
+    def view(self, plan_id: str) -> JobView | None: ...
+    async def wait(self, plan_id: str, timeout_s: float) -> bool: ...
+    def cancel(self, plan_id: str) -> bool: ...
+    def submit_replan(self, owner: str, request: dict[str, Any],
+                      budget_s: float) -> Future[dict[str, Any]]: ...
+    def close(self) -> None: ...
+
+
+def open_runner(settings: Settings,
+                on_outcome: Callable[[str], None] | None = None) -> PlanRunner:
+    """The scale-out runner when ``settings.redis_url`` is set, else the embedded one;
+    ``on_outcome(status)`` is told each finished plan's final status."""
+    if settings.redis_url:
+        from rksp.service.runner_rq import RQRunner
+
+        return RQRunner(settings, on_outcome)
+    return Runner(settings, on_outcome)
+
+
+def budget_of(options: dict[str, Any], settings: Settings) -> float:
+    """The wall-time budget (s) a plan request gets: its own, capped by the server's."""
+    return min(float(options.get("time_budget_s", 30.0)), settings.max_budget_s)
 
 
 @dataclass
@@ -48,16 +109,14 @@ class Job:
 class Runner:
     """The pools, the table of plan jobs, and their bound."""
 
-    def __init__(self, settings: Settings) -> None:
+    def __init__(self, settings: Settings,
+                 on_outcome: Callable[[str], None] | None = None) -> None:
         self.settings = settings
-        context = multiprocessing.get_context("spawn")
-        queue = context.Queue()
+        self.on_outcome = on_outcome
+        queue = multiprocessing.get_context("spawn").Queue()
         self.events = EventHub(queue)
-        init_args = (str(settings.data_dir), settings.redis_url, settings.session_ttl_s, queue)
-        self._plans = ProcessPoolExecutor(settings.workers, mp_context=context,
-                                          initializer=jobs.init_worker, initargs=init_args)
-        self._replans = ProcessPoolExecutor(1, mp_context=context,
-                                            initializer=jobs.init_worker, initargs=init_args)
+        self._plans = worker_pool(settings, settings.workers, queue)
+        self._replans = worker_pool(settings, 1, queue)
         self._jobs: dict[str, Job] = {}
         self._lock = threading.Lock()
         self.started_s = time.time()
@@ -74,9 +133,9 @@ class Runner:
             return sum(not job.future.done() for job in self._jobs.values())
 
     def submit_plan(self, plan_id: str, owner: str, scenario: dict[str, Any],
-                    options: dict[str, Any]) -> Job:
+                    options: dict[str, Any]) -> None:
         """Queue a plan (``QueueFullError`` when ``queue_limit`` plans are in flight)."""
-        budget = min(float(options.get("time_budget_s", 30.0)), self.settings.max_budget_s)
+        budget = budget_of(options, self.settings)
         with self._lock:
             busy = [j for j in self._jobs.values() if not j.future.done()]
             if len(busy) >= self.settings.queue_limit:
@@ -86,7 +145,12 @@ class Runner:
             job = Job(plan_id, owner, future, time.time(), budget)
             self._jobs[plan_id] = job
             self._forget_finished()
-        return job
+        future.add_done_callback(self._tell_outcome)
+
+    def _tell_outcome(self, done: Future[str]) -> None:
+        if self.on_outcome is not None:
+            self.on_outcome(view_of_future(done).state if done.cancelled()
+                            or done.exception() is not None else done.result())
 
     def _soonest_end(self, busy: list[Job]) -> int:
         """Seconds (>= 1) until a slot is sure to free: the running jobs' budgets bound
@@ -99,6 +163,28 @@ class Runner:
         """The plan job of ``plan_id`` this process ran (None: none, or long finished)."""
         with self._lock:
             return self._jobs.get(plan_id)
+
+    def view(self, plan_id: str) -> JobView | None:
+        """The job of ``plan_id`` (None: none, or long finished)."""
+        job = self.job(plan_id)
+        if job is None:
+            return None
+        state = view_of_future(job.future)
+        return JobView(plan_id, job.owner, state.state, state.failure)
+
+    async def wait(self, plan_id: str, timeout_s: float) -> bool:
+        """Wait up to ``timeout_s`` s for the job to end; True if it did."""
+        job = self.job(plan_id)
+        if job is None:
+            return True
+        try:
+            await asyncio.wait_for(asyncio.shield(asyncio.wrap_future(job.future)),
+                                   timeout=timeout_s)
+        except TimeoutError:
+            return False
+        except Exception:
+            return True         # it failed: ended all the same (the view says why)
+        return True
 
     def submit_replan(self, owner: str, request: dict[str, Any],
                       budget_s: float) -> Future[dict[str, Any]]:
@@ -127,13 +213,40 @@ class Runner:
         """Stop the pools: queued jobs are cancelled, running ones end with their
         processes (terminated, killed after 5 s), so no worker outlives the server."""
         for pool in (self._plans, self._replans):
-            # the executor's own processes (its documented shutdown leaves busy ones running)
-            processes = list(getattr(pool, "_processes", {}).values())
-            pool.shutdown(wait=False, cancel_futures=True)
-            for process in processes:
-                process.terminate()
-            for process in processes:
-                process.join(timeout=5.0)
-                if process.is_alive():
-                    process.kill()
+            stop_pool(pool)
         self.events.close()
+
+
+def worker_pool(settings: Settings, size: int, events: Any = None) -> ProcessPoolExecutor:
+    """``size`` spawned worker processes, each opening the store and warming up
+    (:func:`rksp.service.jobs.init_worker`); ``events``: their progress queue."""
+    context = multiprocessing.get_context("spawn")
+    init_args = (str(settings.data_dir), settings.redis_url, settings.session_ttl_s, events)
+    return ProcessPoolExecutor(size, mp_context=context, initializer=jobs.init_worker,
+                               initargs=init_args)
+
+
+def stop_pool(pool: ProcessPoolExecutor) -> None:
+    """Stop a pool: queued jobs are cancelled, running ones end with their processes
+    (terminated, killed after 5 s), so no worker outlives the server."""
+    # the executor's own processes (its documented shutdown leaves busy ones running)
+    processes = list(getattr(pool, "_processes", {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        process.terminate()
+    for process in processes:
+        process.join(timeout=5.0)
+        if process.is_alive():
+            process.kill()
+
+
+def view_of_future(future: Future[str]) -> JobView:
+    """The state (and failure) of an embedded job's future (ids left blank)."""
+    if future.cancelled():
+        return JobView("", "", CANCELLED)
+    if not future.done():
+        return JobView("", "", RUNNING if future.running() else PENDING)
+    error = future.exception()
+    if error is not None:
+        return JobView("", "", FAILED, f"{type(error).__name__}: {error}")
+    return JobView("", "", FINISHED)
