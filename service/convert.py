@@ -205,6 +205,15 @@ def obstacle_update(request: ReplanRequest, previous: Sequence[Mapping[str, Any]
     return changes.update()
 
 
+def measured_state(request: ReplanRequest) -> np.ndarray | None:
+    """The vehicle's measured 12-state of a re-plan request, or None without one."""
+    state = request.state
+    if state is None:
+        return None
+    return np.array([*state.position, *state.attitude, *state.velocity, *state.rates],
+                    dtype=float)
+
+
 def replan_response(plan_id: str, result: ReplanResult, start_t: float) -> ReplanResponse:
     """The answer to a re-plan requested at mission time ``start_t`` (s): for
     ``STILL_VALID`` no section; otherwise the new plan's samples from the last one at or

@@ -33,10 +33,17 @@ from rksp.planner.core.deadline import Deadline
 from rksp.planner.core.outcome import Rejection, ReplanStatus
 from rksp.planner.core.problem import PlanningProblem
 from rksp.planner.core.trajectory import json_value
+from rksp.planner.lrk.measured import replan_from_measured
 from rksp.planner.lrk.replanner import Replanner
 from rksp.planner.pipeline import PlanResult, plan
 from rksp.planner.rkp.planner import RKPProgress, RKPSettings
-from rksp.service.convert import changes_json, obstacle_update, problem_of, replan_response
+from rksp.service.convert import (
+    changes_json,
+    measured_state,
+    obstacle_update,
+    problem_of,
+    replan_response,
+)
 from rksp.service.events import cancel_flag, cancelled_check
 from rksp.service.store import PlanRecord, SessionStore, open_store
 from rksp_client.types import PlanRequest, ReplanRequest
@@ -243,11 +250,6 @@ def run_replan(owner: str, request: dict[str, Any], budget_s: float) -> dict[str
     (``NOT_FOUND``, ``VERSION_CONFLICT``, ``INVALID_REQUEST``)."""
     store = _store()
     call = ReplanRequest.model_validate(request)
-    if call.state is not None:
-        # said, not ignored: LRK re-plans from the plan's own state at t for now
-        raise JobError("INVALID_REQUEST", "re-planning from a measured vehicle state is not"
-                       " supported yet: omit state (the re-plan starts from the plan's state"
-                       " at t)", "state")
     record = store.get(call.plan_id)
     if record is None or record.owner != owner:
         raise JobError("NOT_FOUND", f"no plan {call.plan_id!r}", "plan_id")
@@ -264,8 +266,14 @@ def run_replan(owner: str, request: dict[str, Any], budget_s: float) -> dict[str
                              [ob.id for ob in problem.scenario.obstacles])
     if isinstance(update, Rejection):
         raise JobError("INVALID_REQUEST", update.reason, update.field)
-    result = replanner_for(call.plan_id, problem, budget_s).replan(
-        record.trajectory, call.version, call.t, update, Deadline.after(budget_s))
+    replanner = replanner_for(call.plan_id, problem, budget_s)
+    measured = measured_state(call)
+    if measured is None:
+        result = replanner.replan(record.trajectory, call.version, call.t, update,
+                                  Deadline.after(budget_s))
+    else:
+        result = replan_from_measured(replanner, record.trajectory, call.version, call.t,
+                                      update, measured, Deadline.after(budget_s))
     answer = replan_response(call.plan_id, result, call.t)
     if result.status is not ReplanStatus.STILL_VALID:
         new = PlanRecord(

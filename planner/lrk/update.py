@@ -31,6 +31,8 @@ class ReplanMethod(StrEnum):
     REACTIVE_KINODYNAMIC_PLANNING = "reactive_kinodynamic_planning"
     REACTIVE_LOCAL_TREE_PATH_EXTRACTION = "reactive_local_tree_path_extraction"
     FALLBACK = "fallback_manoeuvre"
+    #: not a method of the seed: the plan's rest flown from the vehicle's measured state
+    TRACK_BACK = "track_back_from_measured_state"
 
 
 class FallbackManoeuvre(StrEnum):

@@ -75,15 +75,22 @@ def test_a_replan_around_a_dropped_sphere_gives_a_new_version_that_avoids_it(
     assert stale.json()["error"]["field"] == "version"
 
 
-def test_a_replan_from_a_measured_state_is_refused_not_ignored(
+def test_a_replan_from_a_measured_state_starts_where_the_vehicle_is(
         server: Server, planned: dict[str, Any]) -> None:
-    sample = planned["trajectory"][100]
-    state = {k: sample[k] for k in ("position", "attitude", "velocity", "rates")}
-    body = {"plan_id": planned["plan_id"], "version": 1, "t": 10.0, "state": state}
+    latest = httpx.get(f"{server.url}/plans/{planned['plan_id']}", timeout=30.0).json()
+    samples = latest["trajectory"]
+    k = int(np.searchsorted([s["t"] for s in samples], 30.0, side="right")) - 1
+    state = {key: list(samples[k][key]) for key in ("position", "attitude", "velocity",
+                                                     "rates")}
+    state["position"][1] += 5.0                       # five metres east of its plan
+    body = {"plan_id": planned["plan_id"], "version": latest["version"], "t": 30.0,
+            "state": state}
     response = httpx.post(f"{server.url}/replan", json=body, timeout=60.0)
-    assert response.status_code == 422
-    assert response.json()["error"]["field"] == "state"
-    assert "not supported yet" in response.json()["error"]["message"]
+    assert response.status_code == 200, response.text
+    answer = response.json()
+    assert answer["status"] == "REPLANNED", answer["stats"]
+    assert answer["method"] == "track_back_from_measured_state"
+    assert answer["section"][0]["position"] == pytest.approx(state["position"])
 
 
 @pytest.mark.parametrize(("mutate", "field"), [
