@@ -9,10 +9,7 @@ and then, per job:
   server's); the first flyable RKP path is stored as version 1 as soon as it
   exists (the anytime answer), the refined plan as version 2 (only if no
   re-plan has made a newer version in between: compare-and-set);
-- :func:`run_replan`: LRK on the version the request names, the repaired
-  plan stored as the next version by compare-and-set, so of two concurrent
-  re-plans of one version exactly one wins; a worker keeps the re-planner of
-  its recent sessions warm (its section solvers are built once).
+- re-plans: :mod:`rksp.service.replan_jobs`.
 """
 
 from __future__ import annotations
@@ -30,23 +27,18 @@ import numpy as np
 from rksp.dynamics.simulator import ClosedLoopSimulator
 from rksp.dynamics.tracking import warm_up_tracker
 from rksp.planner.core.deadline import Deadline
-from rksp.planner.core.outcome import Rejection, ReplanStatus
+from rksp.planner.core.outcome import Rejection
 from rksp.planner.core.problem import PlanningProblem
 from rksp.planner.core.trajectory import json_value
-from rksp.planner.lrk.measured import replan_from_measured
 from rksp.planner.lrk.replanner import Replanner
 from rksp.planner.pipeline import PlanResult, plan
 from rksp.planner.rkp.planner import RKPProgress, RKPSettings
 from rksp.service.convert import (
-    changes_json,
-    measured_state,
-    obstacle_update,
     problem_of,
-    replan_response,
 )
 from rksp.service.events import cancel_flag, cancelled_check
 from rksp.service.store import PlanRecord, SessionStore, open_store
-from rksp_client.types import PlanRequest, ReplanRequest
+from rksp_client.types import PlanRequest
 
 #: re-planners a worker keeps warm, most recently used first
 WARM_SESSIONS = 8
@@ -228,64 +220,3 @@ def run_plan(plan_id: str, owner: str, scenario: dict[str, Any], options: dict[s
         store.create(record)
     _emit(plan_id, {"event": "done", "status": status, "version": record.version})
     return status
-
-
-def replanner_for(plan_id: str, problem: PlanningProblem, budget_s: float) -> Replanner:
-    """The warm re-planner of a session (built on first use, kept for
-    ``WARM_SESSIONS`` sessions)."""
-    cached = _WORKER.replanners.get(plan_id)
-    if cached is not None:
-        _WORKER.replanners.move_to_end(plan_id)
-        return cached
-    replanner = Replanner(problem, budget=budget_s)
-    _WORKER.replanners[plan_id] = replanner
-    while len(_WORKER.replanners) > WARM_SESSIONS:
-        _WORKER.replanners.popitem(last=False)
-    return replanner
-
-
-def run_replan(owner: str, request: dict[str, Any], budget_s: float) -> dict[str, Any]:
-    """Re-plan the version ``request`` names (see the module docstring): the wire's
-    re-plan response as JSON (the plan from the re-planning start on), or ``JobError``
-    (``NOT_FOUND``, ``VERSION_CONFLICT``, ``INVALID_REQUEST``)."""
-    store = _store()
-    call = ReplanRequest.model_validate(request)
-    record = store.get(call.plan_id)
-    if record is None or record.owner != owner:
-        raise JobError("NOT_FOUND", f"no plan {call.plan_id!r}", "plan_id")
-    if record.version != call.version:
-        raise JobError("VERSION_CONFLICT", f"version {call.version} is stale: the plan is at"
-                       f" version {record.version}", "version")
-    if len(record.t) < 2:
-        raise JobError("INVALID_REQUEST", f"plan {call.plan_id!r} has no trajectory to"
-                       f" re-plan ({record.status})", "plan_id")
-    problem = problem_from(record.scenario, record.options)
-    if isinstance(problem, Rejection):
-        raise JobError("INVALID_REQUEST", problem.message, "plan_id")
-    update = obstacle_update(call, record.updates,
-                             [ob.id for ob in problem.scenario.obstacles])
-    if isinstance(update, Rejection):
-        raise JobError("INVALID_REQUEST", update.reason, update.field)
-    replanner = replanner_for(call.plan_id, problem, budget_s)
-    measured = measured_state(call)
-    if measured is None:
-        result = replanner.replan(record.trajectory, call.version, call.t, update,
-                                  Deadline.after(budget_s))
-    else:
-        result = replan_from_measured(replanner, record.trajectory, call.version, call.t,
-                                      update, measured, Deadline.after(budget_s))
-    answer = replan_response(call.plan_id, result, call.t)
-    if result.status is not ReplanStatus.STILL_VALID:
-        new = PlanRecord(
-            plan_id=call.plan_id, owner=owner, version=result.version,
-            status=record.status, refinement=record.refinement,
-            message=f"{result.status.value} at t={call.t:g} s", t=result.trajectory.t,
-            states=result.trajectory.states, controls=result.trajectory.controls,
-            velocity_water=result.trajectory.velocity_water, waypoints=[],
-            stats={**record.stats, "replan": answer.stats}, scenario=record.scenario,
-            options=record.options, updates=[*record.updates, changes_json(call)],
-            created_s=record.created_s, updated_s=time.time())
-        if not store.compare_and_set(call.plan_id, call.version, new):
-            raise JobError("VERSION_CONFLICT", f"version {call.version} was re-planned by"
-                           " another call meanwhile", "version")
-    return answer.model_dump(mode="json")

@@ -42,6 +42,7 @@ from rksp_client.types import (
 router = APIRouter()
 ERRORS: dict[int | str, dict[str, Any]] = {
     code: {"model": ErrorBody} for code in (401, 404, 409, 413, 422, 503)}
+REFINE_BUDGET_S = 10.0   # s of wall time for a re-plan's refinement (after its answer)
 JOB_ERRORS = {"NOT_FOUND": 404, "VERSION_CONFLICT": 409, "INVALID_REQUEST": 422,
               "UNAUTHORIZED": 401}
 
@@ -194,6 +195,11 @@ async def post_replan(body: ReplanRequest, state: State,
     except JobError as err:
         raise ApiError(JOB_ERRORS.get(err.code, 422), err.code, err.message, err.field) from None
     state.metrics.replans.labels(answer["status"]).inc()
+    if answer.get("refinement_follows"):
+        # the repaired plan is answered now; its refinement becomes the next version
+        await run_in_threadpool(state.runner.submit_replan_refinement, owner,
+                                body.model_dump(),
+                                max(REFINE_BUDGET_S, state.settings.replan_budget_s))
     return JSONResponse(answer)
 
 

@@ -19,6 +19,7 @@ processes); both answer the routes through the same methods and
 from __future__ import annotations
 
 import asyncio
+import logging
 import math
 import multiprocessing
 import threading
@@ -28,7 +29,7 @@ from concurrent.futures import Future, ProcessPoolExecutor
 from dataclasses import dataclass
 from typing import Any, Protocol
 
-from rksp.service import jobs
+from rksp.service import jobs, replan_jobs
 from rksp.service.events import EventHub, cancel_flag
 from rksp.service.settings import Settings
 
@@ -76,6 +77,8 @@ class PlanRunner(Protocol):
     def cancel(self, plan_id: str) -> bool: ...
     def submit_replan(self, owner: str, request: dict[str, Any],
                       budget_s: float) -> Future[dict[str, Any]]: ...
+    def submit_replan_refinement(self, owner: str, request: dict[str, Any],
+                                 budget_s: float) -> None: ...
     def close(self) -> None: ...
 
 
@@ -190,7 +193,15 @@ class Runner:
                       budget_s: float) -> Future[dict[str, Any]]:
         """Run a re-plan in the re-planning worker: the future of its answer (which
         raises the job's :class:`rksp.service.jobs.JobError`)."""
-        return self._replans.submit(jobs.run_replan, owner, request, budget_s)
+        return self._replans.submit(replan_jobs.run_replan, owner, request, budget_s)
+
+    def submit_replan_refinement(self, owner: str, request: dict[str, Any],
+                                 budget_s: float) -> None:
+        """Refine a re-plan's new section in a planning worker, after its answer
+        (:func:`rksp.service.replan_jobs.run_replan_refinement`)."""
+        future = self._plans.submit(replan_jobs.run_replan_refinement, owner, request,
+                                    budget_s)
+        future.add_done_callback(lambda done: log_refinement(request, done))
 
     def cancel(self, plan_id: str) -> bool:
         """Withdraw ``plan_id``'s job: raise its cancellation flag (a running worker stops
@@ -250,3 +261,19 @@ def view_of_future(future: Future[str]) -> JobView:
     if error is not None:
         return JobView("", "", FAILED, f"{type(error).__name__}: {error}")
     return JobView("", "", FINISHED)
+
+
+LOG = logging.getLogger("rksp.runner")
+
+
+def log_refinement(request: dict[str, Any], done: Future[str]) -> None:
+    """Say what became of a re-plan's refinement (it has no caller waiting for it)."""
+    where = f"plan {request.get('plan_id')} version {request.get('version')}"
+    if done.cancelled():
+        LOG.warning("re-plan refinement of %s: cancelled", where)
+    elif done.exception() is not None:
+        LOG.error("re-plan refinement of %s failed: %r", where, done.exception())
+    elif done.result() == "STORED":
+        LOG.info("re-plan refinement of %s: stored as the next version", where)
+    else:
+        LOG.warning("re-plan refinement of %s: not stored (%s)", where, done.result())

@@ -39,7 +39,7 @@ from rq import Queue
 from rq.job import Job, JobStatus
 from rq.registry import StartedJobRegistry
 
-from rksp.service import jobs
+from rksp.service import jobs, replan_jobs
 from rksp.service.events_redis import RedisEventHub, cancel_key
 from rksp.service.runner import (
     CANCELLED,
@@ -189,7 +189,19 @@ class RQRunner:
     def submit_replan(self, owner: str, request: dict[str, Any],
                       budget_s: float) -> Future[dict[str, Any]]:
         """Run a re-plan in this replica's warm re-planning process."""
-        return self._replans.submit(jobs.run_replan, owner, request, budget_s)
+        return self._replans.submit(replan_jobs.run_replan, owner, request, budget_s)
+
+    def submit_replan_refinement(self, owner: str, request: dict[str, Any],
+                                 budget_s: float) -> None:
+        """Queue the refinement of a re-plan's new section for the workers, after its
+        answer (:func:`rksp.service.replan_jobs.run_replan_refinement`)."""
+        self.queue.enqueue_call("rksp.service.replan_jobs.run_replan_refinement",
+                                args=(owner, request, budget_s),
+                                timeout=int(budget_s + JOB_MARGIN_S), result_ttl=self._ttl,
+                                failure_ttl=self._ttl, ttl=self._ttl,
+                                meta={"plan_id": request.get("plan_id"), "owner": owner,
+                                      "attempt": MAX_ATTEMPTS, "budget_s": budget_s,
+                                      "kind": "replan_refinement"})
 
     def _watch(self) -> None:
         while not self._stop.wait(WATCH_S):
@@ -203,6 +215,8 @@ class RQRunner:
                 LOG.exception("the watchdog's look at the started jobs failed")
 
     def _check_alive(self, job: Job) -> None:
+        if job.meta.get("kind") == "replan_refinement":
+            return      # no heartbeat: one lost with its worker leaves the repaired plan
         plan_id = str(job.meta.get("plan_id", job.id))
         started = job.started_at.timestamp() if job.started_at is not None else time.time()
         if time.time() - started < ALIVE_TTL_S or self.redis.exists(alive_key(plan_id)):

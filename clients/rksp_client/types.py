@@ -422,7 +422,9 @@ class ReplanRequest(WireModel):
 class ReplanResponse(ResponseModel):
     """A re-plan's answer: the plan's new ``version`` (the same for ``STILL_VALID``), the
     ``method`` that gave it, and the new plan's samples from ``section_from_t`` (s) on
-    (``section``; empty and None for ``STILL_VALID``), with the call's ``stats``."""
+    (``section``; empty and None for ``STILL_VALID``), with the call's ``stats``.
+    ``refinement_follows``: the new section is being refined by NPO, and the refined
+    plan will be stored as ``version + 1`` (if no newer re-plan comes first)."""
 
     plan_id: str
     version: Annotated[int, Field(ge=1)]
@@ -431,6 +433,7 @@ class ReplanResponse(ResponseModel):
     section_from_t: float | None = None
     section: list[Sample] = []
     stats: Stats = {}
+    refinement_follows: bool = False
 
 
 class ErrorDetail(ResponseModel):

@@ -7,6 +7,7 @@ field; unknown plans 404; a restarted server still has the plan.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Iterator
 from typing import Any
 
@@ -73,6 +74,24 @@ def test_a_replan_around_a_dropped_sphere_gives_a_new_version_that_avoids_it(
     assert stale.status_code == 409
     assert stale.json()["error"]["code"] == "VERSION_CONFLICT"
     assert stale.json()["error"]["field"] == "version"
+    # answered before NPO refined the new section: the refined plan follows as a version
+    assert answer["refinement_follows"] is True
+    refined = _next_version(server, planned["plan_id"], answer["version"])
+    assert refined["stats"]["replan"]["refines_version"] == answer["version"]
+    assert refined["stats"]["replan"]["refinement"]["status"] == "REFINED"
+    positions = np.array([s["position"] for s in refined["trajectory"]])
+    assert np.linalg.norm(positions - np.asarray(sphere["center"]), axis=1).min() >= 10.0
+
+
+def _next_version(server: Server, plan_id: str, version: int) -> dict[str, Any]:
+    """The plan once it has a version after ``version`` (within a minute)."""
+    deadline = time.monotonic() + 60.0
+    while time.monotonic() < deadline:
+        latest = httpx.get(f"{server.url}/plans/{plan_id}", timeout=30.0).json()
+        if latest["version"] > version:
+            return dict(latest)
+        time.sleep(0.2)
+    raise AssertionError(f"no version after {version} within 60 s")
 
 
 def test_a_replan_from_a_measured_state_starts_where_the_vehicle_is(
@@ -90,6 +109,7 @@ def test_a_replan_from_a_measured_state_starts_where_the_vehicle_is(
     answer = response.json()
     assert answer["status"] == "REPLANNED", answer["stats"]
     assert answer["method"] == "track_back_from_measured_state"
+    assert answer["refinement_follows"] is False       # no new section to refine
     assert answer["section"][0]["position"] == pytest.approx(state["position"])
 
 

@@ -1,0 +1,156 @@
+"""What the worker processes run for ``POST /replan``: the repair, then its refinement.
+
+- :func:`run_replan` (the re-planning process: latency decides): LRK on the
+  version the request names, *without* the NPO refinement of the new section,
+  from the vehicle's measured state when the request gives one; the repaired
+  plan is stored as the next version by compare-and-set (of two concurrent
+  re-plans of one version exactly one wins) and answered at once.
+- :func:`run_replan_refinement` (a planning worker, after the answer): the
+  same re-plan with the section refined by NPO; stored as the version after
+  the repaired one, if that is still the latest (a vehicle that re-planned
+  again meanwhile keeps its newer plan).
+
+Each process keeps the re-planners of its recent problems warm (their
+section builders and solvers are built once), keyed by the problem (scenario
+and options), so vehicles flying the same map share one.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import time
+from typing import Any
+
+from rksp.planner.core.deadline import Deadline
+from rksp.planner.core.outcome import Rejection, ReplanStatus
+from rksp.planner.core.problem import PlanningProblem
+from rksp.planner.lrk.measured import replan_from_measured
+from rksp.planner.lrk.replanner import Replanner
+from rksp.planner.lrk.update import ReplanMethod, ReplanResult
+from rksp.service.convert import (
+    changes_json,
+    measured_state,
+    obstacle_update,
+    replan_response,
+)
+from rksp.service.jobs import _WORKER, JobError, _store, problem_from
+from rksp.service.store import PlanRecord
+from rksp_client.types import ReplanRequest
+
+#: re-planners a worker keeps warm, most recently used first
+WARM_PROBLEMS = 8
+
+
+def _problem_key(record: PlanRecord, refine: bool) -> str:
+    text = json.dumps([record.scenario, record.options, refine], sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def replanner_for(record: PlanRecord, problem: PlanningProblem, budget_s: float,
+                  refine: bool) -> Replanner:
+    """The warm re-planner of a session's problem (built on first use)."""
+    key = _problem_key(record, refine)
+    cached = _WORKER.replanners.get(key)
+    if cached is not None:
+        _WORKER.replanners.move_to_end(key)
+        cached.budget = budget_s
+        return cached
+    replanner = Replanner(problem, budget=budget_s, refine=refine)
+    _WORKER.replanners[key] = replanner
+    while len(_WORKER.replanners) > WARM_PROBLEMS:
+        _WORKER.replanners.popitem(last=False)
+    return replanner
+
+
+def _latest(owner: str, call: ReplanRequest) -> PlanRecord:
+    """The stored version ``call`` names, which must be the latest (``JobError`` when the
+    plan is unknown or the version stale)."""
+    record = _store().get(call.plan_id)
+    if record is None or record.owner != owner:
+        raise JobError("NOT_FOUND", f"no plan {call.plan_id!r}", "plan_id")
+    if record.version != call.version:
+        raise JobError("VERSION_CONFLICT", f"version {call.version} is stale: the plan is at"
+                       f" version {record.version}", "version")
+    return record
+
+
+def _replan(call: ReplanRequest, record: PlanRecord, budget_s: float,
+            refine: bool) -> ReplanResult:
+    """LRK's answer to ``call`` on the stored version ``record`` (``JobError`` when it
+    cannot be re-planned)."""
+    if len(record.t) < 2:
+        raise JobError("INVALID_REQUEST", f"plan {call.plan_id!r} has no trajectory to"
+                       f" re-plan ({record.status})", "plan_id")
+    problem = problem_from(record.scenario, record.options)
+    if isinstance(problem, Rejection):
+        raise JobError("INVALID_REQUEST", problem.message, "plan_id")
+    update = obstacle_update(call, record.updates,
+                             [ob.id for ob in problem.scenario.obstacles])
+    if isinstance(update, Rejection):
+        raise JobError("INVALID_REQUEST", update.reason, update.field)
+    replanner = replanner_for(record, problem, budget_s, refine)
+    measured, deadline = measured_state(call), Deadline.after(budget_s)
+    if measured is None:
+        return replanner.replan(record.trajectory, call.version, call.t, update, deadline)
+    return replan_from_measured(replanner, record.trajectory, call.version, call.t, update,
+                                measured, deadline)
+
+
+def _new_version(record: PlanRecord, call: ReplanRequest, result: ReplanResult,
+                 version: int, stats: dict[str, Any]) -> PlanRecord:
+    tr = result.trajectory
+    return PlanRecord(
+        plan_id=call.plan_id, owner=record.owner, version=version, status=record.status,
+        refinement=record.refinement, message=f"{result.status.value} at t={call.t:g} s",
+        t=tr.t, states=tr.states, controls=tr.controls, velocity_water=tr.velocity_water,
+        waypoints=[], stats={**record.stats, "replan": stats}, scenario=record.scenario,
+        options=record.options, updates=[*record.updates, changes_json(call)],
+        created_s=record.created_s, updated_s=time.time())
+
+
+def run_replan(owner: str, request: dict[str, Any], budget_s: float) -> dict[str, Any]:
+    """Re-plan the version ``request`` names without refining the new section (see the
+    module docstring): the wire's re-plan response as JSON (the plan from the
+    re-planning start on), with ``refinement_follows`` telling whether a refinement
+    should follow; or ``JobError`` (``NOT_FOUND``, ``VERSION_CONFLICT``, ``INVALID_REQUEST``)."""
+    call = ReplanRequest.model_validate(request)
+    record = _latest(owner, call)
+    result = _replan(call, record, budget_s, refine=False)
+    answer = replan_response(call.plan_id, result, call.t)
+    if result.status is not ReplanStatus.STILL_VALID:
+        new = _new_version(record, call, result, result.version, answer.stats)
+        if not _store().compare_and_set(call.plan_id, call.version, new):
+            raise JobError("VERSION_CONFLICT", f"version {call.version} was re-planned by"
+                           " another call meanwhile", "version")
+    follows = (result.status is ReplanStatus.REPLANNED
+               and result.method is not ReplanMethod.TRACK_BACK   # no new section
+               and bool(record.options.get("refine", True)))
+    return {**answer.model_dump(mode="json"), "refinement_follows": follows}
+
+
+def run_replan_refinement(owner: str, request: dict[str, Any], budget_s: float) -> str:
+    """Re-plan ``request`` again on the version it named, now with the new section refined
+    by NPO, and store that as the version after the repaired one if the repaired one is
+    still the latest; what became of it (``STORED``, ``SUPERSEDED``, or the outcome that
+    kept it from being stored)."""
+    call = ReplanRequest.model_validate(request)
+    record = _store().get(call.plan_id, call.version)
+    repaired = call.version + 1
+    if record is None or record.owner != owner \
+            or _store().latest_version(call.plan_id) != repaired:
+        return "SUPERSEDED"
+    try:
+        result = _replan(call, record, budget_s, refine=True)
+    except JobError as err:
+        return err.code
+    refinement = result.stats.refinement
+    if result.status is not ReplanStatus.REPLANNED or refinement is None \
+            or not refinement.status.is_refined:
+        return ("NOTHING_TO_REFINE" if refinement is None and result.status is
+                ReplanStatus.REPLANNED else result.status.value if refinement is None
+                else refinement.status.value)
+    answer = replan_response(call.plan_id, result, call.t)
+    new = _new_version(record, call, result, repaired + 1,
+                       {**answer.stats, "refines_version": repaired})
+    return "STORED" if _store().compare_and_set(call.plan_id, repaired, new) else "SUPERSEDED"
