@@ -305,7 +305,8 @@ def test_rksp_wheel_holds_every_module_and_data_file_of_the_source(wheels: Wheel
 
 def test_client_wheel_holds_the_client_only(wheels: Wheels) -> None:
     names = set(zipfile.ZipFile(wheels.client).namelist())
-    assert {"rksp_client/__init__.py", "rksp_client/py.typed"} <= names
+    assert {"rksp_client/__init__.py", "rksp_client/py.typed",
+            "rksp_client/export/__init__.py"} <= names
     top_level = {name.split("/", 1)[0] for name in names}
     assert {t for t in top_level if not t.endswith(".dist-info")} == {"rksp_client"}
 
@@ -343,7 +344,7 @@ def test_plan_of_a_builtin_scenario_from_the_installed_wheel(planner_venv: Path,
     assert result.stdout.startswith("EXACT"), _report(result)
     payload = json.loads((tmp_path / "plan.json").read_text(encoding="utf-8"))
     assert set(payload) == {"status", "refinement", "message", "trajectory", "waypoints",
-                            "stats"}
+                            "stats", "scenario", "plot"}
     assert payload["status"] == "EXACT"
     assert payload["trajectory"] and payload["waypoints"]
     assert payload["stats"]["rkp"]["seed"] == 0
