@@ -51,7 +51,8 @@ class InProcessPlanner:
         self.problem = problem
         self.refine = refine
         self.plan_budget = plan_budget
-        self.replanner = Replanner(problem, replan_budget)
+        # the service refines re-planned sections only for plans asked with refinement
+        self.replanner = Replanner(problem, replan_budget, refine=refine)
 
     def plan(self, seed: int) -> InitialPlan | Rejection:
         result = plan(self.problem, RKPSettings(seed=seed), Deadline.after(self.plan_budget),

@@ -1,290 +1,280 @@
-"""The ``rksp`` command line.
+"""The ``rksp`` command line (Typer): plan, fly, re-plan, serve, plot, export, validate.
 
-- ``rksp demo [--plot PATH] [--scenario PATH]``: the dynamics demo on the
-  built-in vehicle, then a plan (RKP + NPO) of the built-in ``open-water``
-  scenario, written to ``rksp-demo-plan.json`` and ``rksp-demo-plan.png``.
-- ``rksp plan SCENARIO.json [--seed N] [--time-budget S] [--no-refine]
-  [--objective cruise|min_time|min_energy] [--speed M_S] [--arrive-by S]
-  [-o plan.json] [--plot plan.png]``: plan with RKP and refine with NPO;
-  exit 0 on EXACT, 1 when the goal was not reached, 2 on invalid input.
-- ``rksp serve [--host H] [--port P]``: the REST service
-  (:mod:`rksp.service.app`), settings from the ``RKSP_*`` variables.
-- ``rksp simulate SCENARIO.json [--seed N] [--replan-budget S] [--no-refine]
-  [--objective ...] [--speed M_S] [-o run.json] [--plot run.png]``: fly the
-  mission with sensing and LRK re-planning; exit 0 when the goal is reached.
+=========================  ===========================================================
+``rksp demo``              the dynamics demo, then a plan (RKP + NPO) of
+                           ``narrow-passage`` with its plot
+``rksp plan SCENARIO``     plan a scenario, in process or ``--server URL``
+``rksp simulate SCENARIO`` fly a mission (sense, re-plan), in process or ``--server URL``
+``rksp replan PLAN_ID``    re-plan a plan of a server around obstacle changes
+``rksp serve``             the REST service
+``rksp worker``            a planning worker of the Redis scale-out
+``rksp plot FILE``         the figure of a plan or run file
+``rksp export FILE``       a plan as MOOS-IvP, ROS 2, GeoJSON or CSV
+``rksp validate SCENARIO`` every problem of a scenario, one per line
+=========================  ===========================================================
 
-Each sub-command is a thin wrapper over a library call.
+Every command has ``--help`` with an example.  Exit codes: 0 success; 1 the planning
+outcome was not reached (plan not ``EXACT``, goal not reached, no safe re-plan); 2 bad
+input (a missing file, bad JSON, an invalid scenario or option); 3 a server or
+connection error; 70 an unexpected error (a bug: one line and a hint; ``RKSP_DEBUG=1``
+prints the traceback); 130 interrupted.  Errors are one line on stderr
+(:mod:`rksp.service.cli_common`).  Progress (a plan's tree and refinement, a
+mission's re-plans) is drawn on stderr when it is a terminal, unless ``--quiet``.
+
+:func:`main` is the console script: it returns the exit code (tests call it with
+``argv``); the commands live in ``cli_plan``, ``cli_mission``, ``cli_tools`` and
+``cli_validate``, each a thin wrapper over a library, service or client call.
 """
 
 from __future__ import annotations
 
-import argparse
-import json
-import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
-from rksp.mission.flight import MissionStatus, ReplanRecord, fly_mission
-from rksp.mission.interface import InProcessPlanner
-from rksp.planner.core.deadline import Deadline
-from rksp.planner.core.flyability import FlyabilityReport
-from rksp.planner.core.objective import ObjectiveKind, parse_objective
-from rksp.planner.core.outcome import PlanStatus, Rejection, ReplanStatus
-from rksp.planner.core.problem import PlanningProblem, build_problem
-from rksp.planner.core.scenario import builtin_names, builtin_scenario
-from rksp.planner.pipeline import PlanResult, PlanStats, plan
-from rksp.planner.rkp.planner import RKPSettings
-from rksp.service.demo import run_demo
+import typer
+from typer.core import TyperGroup
 
-EXIT_OK, EXIT_NOT_REACHED, EXIT_INVALID = 0, 1, 2
+from rksp.service.cli_common import (
+    DEMO_SCENARIO,
+    EXIT_BAD_INPUT,
+    EXIT_CODES_HELP,
+    EXIT_OK,
+    ApiKey,
+    ArriveBy,
+    Objective,
+    OneLineErrors,
+    Plot,
+    Quiet,
+    Scenario,
+    Seed,
+    Server,
+    Speed,
+    TimeBudget,
+    file_option,
+    guarded,
+    output_option,
+    positive_seconds,
+)
+from rksp.service.cli_tools import checked_origin
+
+app = typer.Typer(name="rksp", cls=OneLineErrors, help="rksp: kinodynamic trajectory"
+                  " planning for AUVs (RKP + NPO + LRK), in process or through the rksp"
+                  " service.", epilog=EXIT_CODES_HELP, add_completion=False,
+                  pretty_exceptions_enable=False, rich_markup_mode="markdown")
+
+@app.command("demo", epilog="Example: rksp demo")
+@guarded
+def demo(plot: Annotated[Path, typer.Option("--plot", metavar="PNG",
+                                            help="PNG of the dynamics demo")]
+         = Path("rksp-demo.png"),
+         scenario: Annotated[str, typer.Option(
+             "--scenario", help="scenario planned after the dynamics demo (file or"
+                                " built-in name)")] = DEMO_SCENARIO,
+         quiet: Quiet = False) -> int:
+    """The dynamics demo, then a plan of a built-in scenario (RKP + NPO).
+
+    The demo flies turning circles and a depth step on the built-in vehicle (figures
+    printed, a PNG written), then plans the scenario (seed 0) and writes
+    rksp-demo-plan.json and rksp-demo-plan.png.
+    """
+    from rksp.service.cli_plan import run_demo_command
+
+    return run_demo_command(plot, scenario, quiet)
 
 
-#: the built-in scenario ``rksp demo`` plans
-DEMO_SCENARIO = "open-water"
+@app.command("plan", epilog="Example: rksp plan maze-like --seed 0 -o plan.json --plot"
+             " plan.png   (through a server: --server http://127.0.0.1:8000)")
+@guarded
+def plan(scenario: Scenario, server: Server = None, api_key: ApiKey = None, seed: Seed = 0,
+         time_budget: TimeBudget = 30.0,
+         max_iterations: Annotated[int | None, typer.Option(
+             "--max-iterations", min=1,
+             help="RKP's iteration cap (default 50000; in process only)")] = None,
+         no_refine: Annotated[bool, typer.Option(
+             "--no-refine", help="skip NPO (pruning and the multiple-shooting refinement):"
+                                 " the raw RKP path")] = False,
+         refine_budget: Annotated[float | None, typer.Option(
+             "--refine-budget", metavar="S", callback=positive_seconds,
+             help="cap on IPOPT's wall time, s (in process only)")] = None,
+         objective: Objective = None, speed: Speed = None, arrive_by: ArriveBy = None,
+         output: Annotated[Path | None, output_option("the plan file")] = None,
+         plot_png: Plot = None, quiet: Quiet = False) -> int:
+    """Plan a trajectory: RKP, then NPO's pruning and refinement.
+
+    In this process, or through the service with --server. Exit 0 on EXACT, 1 when the
+    goal was not reached, 2 when the scenario is refused (the field named).
+    """
+    from rksp.service.cli_plan import PlanArgs, run_plan
+
+    args = PlanArgs(scenario, seed, time_budget, max_iterations, not no_refine, refine_budget,
+                    objective, speed, arrive_by, output, plot_png, quiet)
+    return run_plan(args, server, api_key)
 
 
-def _demo(args: argparse.Namespace) -> int:
-    figures = run_demo(args.plot)
-    for line in figures.lines():
-        print(line)
-    if args.plot is not None:
-        print(f"plot written to {args.plot}")
-    if args.scenario is None:
+@app.command("simulate", epilog="Example: rksp simulate unknown-static -o run.json --plot"
+             " run.png   (through a server: --server http://127.0.0.1:8000)")
+@guarded
+def simulate(scenario: Scenario, server: Server = None, api_key: ApiKey = None,
+             seed: Seed = 0, time_budget: TimeBudget = 30.0,
+             replan_budget: Annotated[float | None, typer.Option(
+                 "--replan-budget", metavar="S", callback=positive_seconds,
+                 help="wall-time budget of one re-plan, s (default 2; in process only: a"
+                      " server's is its RKSP_REPLAN_BUDGET_S)")] = None,
+             no_refine: Annotated[bool, typer.Option(
+                 "--no-refine", help="no NPO: fly the unrefined RKP plan, re-planned"
+                                     " sections unrefined too (as the service does)")] = False,
+             objective: Objective = None, speed: Speed = None, arrive_by: ArriveBy = None,
+             output: Annotated[Path | None, output_option("the run file")] = None,
+             plot_png: Plot = None, quiet: Quiet = False) -> int:
+    """Fly a mission: plan, fly, sense hidden and moving obstacles, re-plan (LRK).
+
+    The vehicle and its sonar are simulated here; the planning is done in this process,
+    or by the service with --server. Exit 0 when the goal is reached, 1 when not.
+    """
+    from rksp.service.cli_mission import MissionArgs, run_simulate
+
+    args = MissionArgs(scenario, seed, time_budget, replan_budget, not no_refine, objective,
+                       speed, arrive_by, output, plot_png, quiet)
+    return run_simulate(args, server, api_key)
+
+
+@app.command("replan", epilog="Example: rksp replan 3f2a9c --server http://127.0.0.1:8000"
+             " --version 2 --t 120 --add rocks.json -o replan.json")
+@guarded
+def replan(plan_id: Annotated[str, typer.Argument(metavar="PLAN_ID", help="the plan's id",
+                                                  show_default=False)],
+           server: Annotated[str, typer.Option("--server", metavar="URL",
+                                               help="the rksp service")],
+           version: Annotated[int, typer.Option(
+               "--version", min=1, help="the version flown (the plan's latest)")],
+           t: Annotated[float, typer.Option("--t", metavar="S",
+                                            help="mission time of the re-plan, s")],
+           api_key: ApiKey = None,
+           add: Annotated[Path | None, file_option("new static obstacles: a JSON list of"
+                                             " obstacles (scenario format)")] = None,
+           update: Annotated[Path | None, file_option("changed static obstacles (known ids), a"
+                                                " JSON list")] = None,
+           remove: Annotated[list[str] | None, typer.Option(
+               "--remove", metavar="ID", help="an obstacle id to remove (repeat the option"
+                                              " for more)")] = None,
+           moving: Annotated[Path | None, file_option("moving-obstacle sightings (velocity,"
+                                                " timestamp_s), a JSON list")] = None,
+           state: Annotated[Path | None, file_option("the vehicle's measured state")] = None,
+           output: Annotated[Path | None, output_option("the answer")] = None) -> int:
+    """Re-plan a plan of a server around obstacle changes (POST /replan).
+
+    STILL_VALID or REPLANNED exit 0, NO_SAFE_REPLAN exit 1.
+    """
+    from rksp.service.cli_tools import run_replan
+
+    files = {"add": add, "update": update, "moving": moving}
+    return run_replan(plan_id, server, api_key, version, t, files, remove or [], state,
+                      output)
+
+
+@app.command("serve", epilog="Example: RKSP_DATA_DIR=./rksp-data rksp serve --port 8000")
+@guarded
+def serve(host: Annotated[str, typer.Option("--host", help="address to listen on")]
+          = "127.0.0.1",
+          port: Annotated[int, typer.Option("--port", min=1, max=65535, help="port")]
+          = 8000) -> int:
+    """Run the REST service (OpenAPI at /docs); settings from the RKSP_* variables."""
+    from rksp.service.cli_tools import run_serve
+
+    return run_serve(host, port)
+
+
+@app.command("worker", epilog="Example: RKSP_REDIS_URL=redis://localhost:6379/0 rksp worker")
+@guarded
+def worker(burst: Annotated[bool, typer.Option(
+               "--burst", help="stop when the queue is empty")] = False,
+           name: Annotated[str | None, typer.Option("--name",
+                                                    help="the worker's name")] = None) -> int:
+    """Run a planning worker of the Redis scale-out (settings from the RKSP_* variables)."""
+    from rksp.service.cli_tools import run_worker_command
+
+    return run_worker_command(burst, name)
+
+
+@app.command("plot", epilog="Example: rksp plot plan.json -o plan.png")
+@guarded
+def plot(source: Annotated[Path, typer.Argument(
+             metavar="PLAN_OR_RUN", help="a plan or run file (rksp plan / simulate -o)",
+             show_default=False)],
+         output: Annotated[Path, typer.Option("-o", "--output", metavar="PNG",
+                                              help="write the figure here")],
+         scenario: Annotated[str | None, typer.Option(
+             "--scenario", metavar="SCENARIO", help="the scenario (file or built-in name),"
+                                                    " for a file without one")] = None) -> int:
+    """Draw a plan (top view, depth profile, controls and rates) or a mission."""
+    from rksp.service.cli_tools import run_plot
+
+    return run_plot(source, output, scenario)
+
+
+@app.command("export", epilog="Example: rksp export plan.json --format geojson --origin"
+             " 43.1,5.9 -o plan.geojson")
+@guarded
+def export(plan_file: Annotated[Path, typer.Argument(metavar="PLAN", help="a plan file",
+                                                     show_default=False)],
+           fmt: Annotated[str, typer.Option(
+               "--format", metavar="FORMAT",
+               help="moos, ros-json, ros-yaml, geojson or csv")],
+           origin: Annotated[str | None, typer.Option(
+               "--origin", metavar="LAT,LON", callback=checked_origin,
+               help="deg, the NED origin on the surface (geojson needs it)")] = None,
+           frame_id: Annotated[str, typer.Option("--frame-id",
+                                                 help="the ROS world frame")] = "map",
+           output: Annotated[Path | None, output_option("the export (default stdout)")] = None
+           ) -> int:
+    """Export a plan for a vehicle: MOOS-IvP, ROS 2 nav_msgs/Path, GeoJSON or CSV."""
+    from rksp.service.cli_tools import parse_origin, run_export
+
+    return run_export(plan_file, fmt, parse_origin(origin), frame_id, output)
+
+
+@app.command("validate", epilog="Example: rksp validate my-scenario.json")
+@guarded
+def validate(scenario: Scenario) -> int:
+    """Check a scenario and name every problem, one per line.
+
+    Each problem is its field's JSON path and the reason. Exit 0 and a summary when
+    valid, 2 when not.
+    """
+    from rksp.service.cli_validate import run_validate
+
+    return run_validate(scenario)
+
+
+def parse_command(argv: Sequence[str]) -> tuple[str, dict[str, Any]]:
+    """The sub-command ``argv`` names and its parameters, parsed but not run
+    (``typer.TyperException``, Click's usage error, for a bad command line)."""
+    group = typer.main.get_command(app)
+    assert isinstance(group, TyperGroup)
+    with group.make_context("rksp", list(argv[:1]), resilient_parsing=True) as parent:
+        command = group.get_command(parent, argv[0]) if argv else None
+        if command is None:
+            raise typer.BadParameter(f"no such command: {' '.join(argv[:1]) or '(none)'}")
+        with command.make_context(argv[0], list(argv[1:]), parent=parent) as ctx:
+            return argv[0], dict(ctx.params)
+
+
+def _code(code: object) -> int:
+    """A ``SystemExit`` code as an exit status."""
+    if code is None:
         return EXIT_OK
-    print(f"planning {args.scenario} (seed 0, RKP + NPO):")
-    plan_args = argparse.Namespace(scenario=args.scenario, seed=0, time_budget=30.0,
-                                   objective=None, speed=None, arrive_by=None,
-                                   max_iterations=50_000, no_refine=False, refine_budget=None,
-                                   output=Path("rksp-demo-plan.json"),
-                                   plot=Path("rksp-demo-plan.png"))
-    status = _plan(plan_args)
-    print("plan written to rksp-demo-plan.json, plot to rksp-demo-plan.png")
-    return status
-
-
-def _read_scenario(source: str) -> Any:
-    """The decoded scenario of a file path, or of a built-in scenario's name."""
-    path = Path(source)
-    if not path.exists() and source in builtin_names():
-        return builtin_scenario(source)
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise SystemExit(_fail(f"{source}: no such file, nor a built-in scenario"
-                               f" ({', '.join(builtin_names())})")) from None
-    except (json.JSONDecodeError, ValueError) as err:
-        # ValueError: e.g. an integer of more digits than Python converts
-        raise SystemExit(_fail(f"{source}: not valid JSON ({err})")) from None
-
-
-def _fail(message: str) -> int:
-    print(f"rksp: {message}", file=sys.stderr)
-    return EXIT_INVALID
-
-
-def _write(payload: dict[str, Any], output: Path | None) -> None:
-    if output is not None:
-        output.parent.mkdir(parents=True, exist_ok=True)
-        output.write_text(json.dumps(payload), encoding="utf-8")
-
-
-def _problem(args: argparse.Namespace) -> PlanningProblem | Rejection:
-    """The scenario of ``args`` with its objective options, validated."""
-    objective = parse_objective(args.objective, args.speed, args.arrive_by)
-    if isinstance(objective, Rejection):
-        return objective
-    return build_problem(_read_scenario(args.scenario), objective)
-
-
-def _plan(args: argparse.Namespace) -> int:
-    problem = _problem(args)
-    if not isinstance(problem, PlanningProblem):
-        status = problem.status or PlanStatus.INVALID_PROBLEM
-        _write({"status": status.value, "message": problem.message,
-                "trajectory": [], "waypoints": [], "stats": {}}, args.output)
-        return _fail(f"{status.value}: {problem.message}")
-    deadline = Deadline.after(args.time_budget)
-    settings = RKPSettings(seed=args.seed, max_iterations=args.max_iterations)
-    result = plan(problem, settings, deadline, refine=not args.no_refine,
-                  refine_budget=args.refine_budget)
-    _write(result.to_json(), args.output)
-    if args.plot is not None:
-        from rksp.service.plots import plot_plan
-
-        plot_plan(args.plot, problem.scenario, result)
-    for line in _plan_lines(result):
-        print(line)
-    return EXIT_OK if result.status.is_success else EXIT_NOT_REACHED
-
-
-def _plan_lines(result: PlanResult) -> list[str]:
-    """The summary of a plan: RKP's figures and the plan's, then the refinement's."""
-    stats, rkp = result.stats, result.stats.rkp
-    lines = [f"{result.status.value}: {result.message}; {rkp.vertices} vertices,"
-             f" {rkp.iterations} iterations, {rkp.planning_time_s:.2f} s"
-             + (f", path {stats.path_length_m:.0f} m / {stats.duration_s:.0f} s"
-                if stats.path_length_m is not None and stats.duration_s is not None else "")]
-    refinement = stats.refinement
-    if refinement.status.is_refined and stats.rkp_path and stats.pruned and stats.refined:
-        lines.append(f"refined: {stats.rkp_path.duration_s:.0f} s (RKP) -> "
-                     f"{stats.pruned.duration_s:.0f} s (pruned) -> "
-                     f"{stats.refined.duration_s:.0f} s (refined), IPOPT"
-                     f" {refinement.ipopt_return}")
-    else:
-        lines.append(f"not refined: {refinement.status.value}"
-                     + (f" ({refinement.reason})" if refinement.reason else ""))
-    if stats.energy_j is not None:
-        lines.append(_energy_line(stats))
-    if stats.flyability is not None:
-        lines.append(_flyability_line(stats.flyability))
-    return lines
-
-
-def _energy_line(stats: PlanStats) -> str:
-    """``cruise: energy 14540 J (5759 propulsive + 8782 hotel), mean speed 1.56 m/s ...``."""
-    line = (f"{stats.objective.kind.value}: energy {stats.energy_j:.0f} J"
-            f" ({stats.propulsive_energy_j:.0f} propulsive + {stats.hotel_energy_j:.0f} hotel),"
-            f" mean speed {stats.mean_speed_mps:.3f} m/s over ground"
-            f" ({stats.mean_water_speed_mps:.3f} through the water), ETA {stats.eta_s:.1f} s")
-    if stats.arrives_by_deadline is not None:
-        line += (f", {'meets' if stats.arrives_by_deadline else 'MISSES'} the deadline"
-                 f" {stats.objective.arrive_by_s:g} s")
-    return line
-
-
-def _flyability_line(report: FlyabilityReport) -> str:
-    """``flyable: every sample within the limits``, or what is not."""
-    return ("flyable: every sample within the limits" if report.passed
-            else f"NOT FLYABLE: {report.reason}")
-
-
-def _simulate(args: argparse.Namespace) -> int:
-    problem = _problem(args)
-    if not isinstance(problem, PlanningProblem):
-        return _fail(f"{problem.status}: {problem.message}")
-    planner = InProcessPlanner(problem, replan_budget=args.replan_budget,
-                               refine=not args.no_refine)
-    mission = fly_mission(problem, planner, args.seed)
-    _write(mission.to_json(), args.output)
-    if args.plot is not None:
-        from rksp.service.plots import plot_mission
-
-        plot_mission(args.plot, problem.scenario, mission)
-    print(f"{mission.status.value}: {len(mission.replans)} re-plan calls,"
-          f" {mission.stats.replanned_local_paths} local paths re-planned,"
-          f" {mission.stats.duration_s:.0f} s flown"
-          + (f" ({mission.stats.reason})" if mission.stats.reason else ""))
-    if mission.stats.flyability is not None:
-        print(f"executed flight {_flyability_line(mission.stats.flyability)}")
-    for r in mission.replans:
-        if r.status is not ReplanStatus.STILL_VALID:
-            print(f"  t={r.t:.0f} s {r.trigger}: {r.status.value} ({_replan_line(r)})")
-    return EXIT_OK if mission.status is MissionStatus.REACHED else EXIT_NOT_REACHED
-
-
-def _replan_line(r: ReplanRecord) -> str:
-    """Method, timings and the section refinement's outcome of one re-plan."""
-    line = f"{r.method.value if r.method else 'no method'}, "
-    if r.plan_ms is not None:
-        line += f"plan {r.plan_ms:.0f} ms, "
-    line += f"call {r.latency_ms:.0f} ms"
-    if r.flyable is not None:
-        line += "; plan flyable" if r.flyable else "; plan NOT FLYABLE"
-    refinement = r.refinement
-    if refinement is not None:
-        line += (f"; section refined {refinement.before_s:.0f} s -> "
-                 f"{refinement.after_s:.0f} s" if refinement.status.is_refined
-                 else f"; section not refined ({refinement.status.value}):"
-                 f" {refinement.reason}")
-    return line
-
-
-def _serve(args: argparse.Namespace) -> int:
-    import uvicorn
-
-    try:
-        from rksp.service.app import create_app
-    except ImportError as err:
-        return _fail(f"rksp serve needs the rksp-client distribution (the wire types):"
-                     f" pip install ./clients ({err})")
-    from rksp.service.settings import Settings, SettingsError
-
-    try:
-        settings = Settings.from_env()
-    except SettingsError as err:
-        return _fail(str(err))
-    uvicorn.run(create_app(settings), host=args.host, port=args.port, log_level="info")
-    return EXIT_OK
-
-
-def _scenario_arguments(command: argparse.ArgumentParser, output: str) -> None:
-    """The scenario, seed, JSON output and plot arguments shared by plan and simulate."""
-    command.add_argument("scenario", help="scenario JSON file (docs/scenario-format.md), or the"
-                         f" name of a built-in one ({', '.join(builtin_names())})")
-    command.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    command.add_argument("-o", "--output", type=Path, help=f"write the {output} JSON here")
-    command.add_argument("--plot", type=Path, help="write a PNG plot here")
-    command.add_argument("--objective", choices=[k.value for k in ObjectiveKind],
-                         default=None, help="what the plan optimises (default cruise: the"
-                         " shortest flyable path at --speed)")
-    command.add_argument("--speed", type=float, default=None,
-                         help="m/s through the water: the cruise speed (cruise), the cap"
-                         " (min_time); default the vehicle's cruise speed (1.54)")
-    command.add_argument("--arrive-by", type=float, default=None,
-                         help="s, latest arrival of a min_energy plan")
-
-
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of ``rksp``."""
-    parser = argparse.ArgumentParser(prog="rksp", description="AUV trajectory planner")
-    sub = parser.add_subparsers(dest="command", required=True)
-    demo = sub.add_parser("demo", help="dynamics demo, then a plan of a built-in scenario")
-    demo.add_argument("--plot", type=Path, default=Path("rksp-demo.png"),
-                      help="PNG of the dynamics demo (default: rksp-demo.png)")
-    demo.add_argument("--scenario", default=DEMO_SCENARIO,
-                      help="scenario (file or built-in name) to plan after the dynamics demo"
-                      " (default: open-water)")
-    demo.set_defaults(handler=_demo)
-    plan_cmd = sub.add_parser("plan", help="plan a trajectory for a scenario file")
-    _scenario_arguments(plan_cmd, "plan")
-    plan_cmd.add_argument("--time-budget", type=float, default=30.0,
-                          help="planning wall-time budget in s (default 30)")
-    plan_cmd.add_argument("--max-iterations", type=int, default=50_000,
-                          help="iteration cap (default 50000)")
-    plan_cmd.add_argument("--no-refine", action="store_true",
-                          help="skip NPO (pruning and multiple-shooting refinement)")
-    plan_cmd.add_argument("--refine-budget", type=float, default=None,
-                          help="cap on IPOPT's wall time in s (default: what the time budget"
-                          " leaves)")
-    plan_cmd.set_defaults(handler=_plan)
-    sim = sub.add_parser("simulate", help="fly a mission: plan, sense, re-plan")
-    _scenario_arguments(sim, "run")
-    sim.add_argument("--replan-budget", type=float, default=2.0,
-                     help="wall-time budget of one re-plan in s (default 2)")
-    sim.add_argument("--no-refine", action="store_true",
-                     help="fly the unrefined RKP plan (cruise speed)")
-    sim.set_defaults(handler=_simulate)
-    serve = sub.add_parser("serve", help="run the REST service (settings from RKSP_* variables)")
-    serve.add_argument("--host", default="127.0.0.1", help="address to listen on")
-    serve.add_argument("--port", type=int, default=8000, help="port (default 8000)")
-    serve.set_defaults(handler=_serve)
-    return parser
+    return code if isinstance(code, int) else EXIT_BAD_INPUT
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``rksp`` console script."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    for name in ("time_budget", "refine_budget", "replan_budget"):
-        value = getattr(args, name, None)
-        if value is not None and not (math.isfinite(value) and value > 0):
-            parser.error(f"--{name.replace('_', '-')} must be a positive number of seconds,"
-                         f" got {value}")
-    if getattr(args, "max_iterations", 1) < 1:
-        parser.error("--max-iterations must be >= 1")
-    return int(args.handler(args))
+    """Entry point of the ``rksp`` console script: the exit code."""
+    try:
+        app(args=None if argv is None else list(argv), prog_name="rksp")
+    except SystemExit as done:
+        return _code(done.code)
+    return EXIT_OK
 
 
 if __name__ == "__main__":

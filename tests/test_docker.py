@@ -27,7 +27,7 @@ from typing import Any
 import pytest
 
 from rksp.planner.core.scenario import builtin_names
-from rksp.service.cli import build_parser
+from rksp.service.cli import parse_command
 
 ROOT = Path(__file__).resolve().parent.parent
 DOCKER = ROOT / "docker"
@@ -266,8 +266,8 @@ def test_port_data_and_command(final: Stage) -> None:
     assert "/data" in volumes
     assert not final.of("ENTRYPOINT"), "CMD is the whole command"
     assert final.of("CMD")[-1].exec_form == SERVE
-    args = build_parser().parse_args(SERVE[1:])
-    assert (args.command, args.host, args.port) == ("serve", "0.0.0.0", 8000)
+    command, params = parse_command(SERVE[1:])
+    assert (command, params["host"], params["port"]) == ("serve", "0.0.0.0", 8000)
 
 
 def test_every_copied_path_exists_and_is_in_the_context(stages: list[Stage]) -> None:
@@ -544,9 +544,5 @@ def test_workers_run_rksp_worker(services: dict[str, Any]) -> None:
             f"{name}: the image's HEALTHCHECK probes the API port"
 
 
-@pytest.mark.xfail(strict=True, raises=SystemExit, reason=(
-    "`rksp worker` (the RQ worker of issue 12's scale-out part) is not built yet: the"
-    " compose file's workers cannot start until it is"))
 def test_the_worker_command_is_in_the_cli() -> None:
-    args = build_parser().parse_args(["worker"])
-    assert args.command == "worker"
+    assert parse_command(["worker"]) == ("worker", {"burst": False, "name": None})

@@ -114,8 +114,8 @@ def test_cli_demo_prints_figures_and_writes_png(tmp_path: Path) -> None:
 def test_cli_rejects_unknown_command() -> None:
     result = subprocess.run([sys.executable, "-m", "rksp.service.cli", "fly"], cwd=ROOT,
                             capture_output=True, text=True, timeout=60)
-    assert result.returncode != 0
-    assert "invalid choice" in result.stderr
+    assert result.returncode == 2
+    assert result.stderr == "rksp: No such command 'fly'. (try 'rksp --help')\n"
 
 
 @pytest.mark.parametrize("figure", ["31.0 m", "2.55 m", "1.088 m/s"])
