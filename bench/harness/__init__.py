@@ -1,0 +1,1 @@
+"""The benchmark harness behind ``python -m bench``: scenarios, reference, peers, runs, report."""
