@@ -238,6 +238,7 @@ def _replans(url: str, vehicles: list[Vehicle], rounds: int, tag: str
             centre = _sample_at(vehicle.samples, t + REPLAN_LEAD_S)["position"]
             sphere = {"id": f"{tag}-{i}-{k}", "type": "sphere", "center": centre,
                       "radius": SPHERE_RADIUS_M}
+            _follow_latest(client, url, vehicle)
             body = {"plan_id": vehicle.plan_id, "version": vehicle.version, "t": t,
                     "add": [sphere]}
             step.wait()                       # the vehicles' calls of a round go together
@@ -263,6 +264,14 @@ def _replans(url: str, vehicles: list[Vehicle], rounds: int, tag: str
 
     calls.wall_s = _concurrent(len(vehicles), work)
     return calls, firsts
+
+
+def _follow_latest(client: httpx.Client, url: str, vehicle: Vehicle) -> None:
+    """Take up the plan's latest version (a re-plan's refinement follows its answer as
+    the next version), as a vehicle does between re-plans; not timed."""
+    latest = client.get(f"{url}/plans/{vehicle.plan_id}").json()
+    if latest["version"] > vehicle.version:
+        vehicle.version, vehicle.samples = latest["version"], latest["trajectory"]
 
 
 def _vehicles(url: str, n: int, seed: int, budget_s: float) -> list[Vehicle]:
