@@ -20,8 +20,10 @@ prints, all from this one run:
 - ``/replan`` latency p50/p95/p99 to the repaired plan with 1 and 4 vehicles
   re-planning at once (each its own open-water plan; per round a fresh sphere,
   radius 10 m, centred on the current plan's sample 90 s ahead of the re-plan
-  time, which advances 15 s a round from t=60 s; rounds start together), with
-  the answers that were not ``REPLANNED`` counted.
+  time, which advances 15 s a round from t=60 s; rounds start together; before
+  a round each vehicle takes up its plan's latest version, which the
+  refinement of its last re-plan may have stored), with the answers that were
+  not ``REPLANNED`` counted.
 
 Goals (issue 12): HTTP overhead < 5 % of the /plan time on maze-like;
 /replan p95 < 100 ms end to end with 4 vehicles re-planning at once.
