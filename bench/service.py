@@ -54,6 +54,7 @@ from rksp.planner.pipeline import plan
 from rksp.planner.rkp.planner import RKPSettings
 from rksp.service.convert import problem_of
 from rksp.service.launch import ServerProcess as Server
+from rksp.service.settings import Settings
 from rksp_client.types import PlanRequest
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -348,7 +349,9 @@ def main() -> None:
           f" {sys.version.split()[0]}, {_load()} at the start; every figure below comes"
           f" from this one run{' (--quick)' if args.quick else ''}", flush=True)
     with tempfile.TemporaryDirectory(prefix="rksp-bench-") as tmp:
-        server = Server(Path(tmp), {"RKSP_WORKERS": "2", "RKSP_QUEUE_LIMIT": "64"})
+        server = Server(Path(tmp), {"RKSP_WORKERS": "2", "RKSP_QUEUE_LIMIT": "64",
+                                    "RKSP_WARM_NODE_COUNTS": ",".join(
+                                        map(str, Settings().warm_node_counts))})
         try:
             _run(server, n_plans, rounds, levels, args.seed, args.time_budget, args.quick)
         finally:

@@ -28,9 +28,11 @@ from rksp.dynamics.simulator import ClosedLoopSimulator
 from rksp.dynamics.tracking import warm_up_tracker
 from rksp.planner.core.deadline import Deadline
 from rksp.planner.core.outcome import Rejection
-from rksp.planner.core.problem import PlanningProblem
+from rksp.planner.core.problem import PlanningProblem, build_problem
+from rksp.planner.core.scenario import builtin_scenario
 from rksp.planner.core.trajectory import json_value
 from rksp.planner.lrk.replanner import Replanner
+from rksp.planner.npo.refine import warm_solvers
 from rksp.planner.pipeline import PlanResult, plan
 from rksp.planner.rkp.planner import RKPProgress, RKPSettings
 from rksp.service.convert import (
@@ -39,9 +41,6 @@ from rksp.service.convert import (
 from rksp.service.events import cancel_flag, cancelled_check
 from rksp.service.store import PlanRecord, SessionStore, open_store
 from rksp_client.types import PlanRequest
-
-#: re-planners a worker keeps warm, most recently used first
-WARM_SESSIONS = 8
 
 
 class JobError(Exception):
@@ -83,12 +82,13 @@ _WORKER = WorkerState()
 
 
 def init_worker(data_dir: str, redis_url: str | None, ttl_s: float,
-                events: Any = None) -> None:
+                events: Any = None, node_counts: tuple[int, ...] = ()) -> None:
     """Process initialiser of the embedded pools: open the store, keep the progress
-    queue, look for cancellation flags in ``data_dir``, and warm the compiled model."""
+    queue, look for cancellation flags in ``data_dir``, and warm the compiled model and
+    the whole-plan solvers of ``node_counts`` shooting intervals."""
     _WORKER.store = open_store(Path(data_dir), redis_url, ttl_s)
     _WORKER.events, _WORKER.cancelled = events, _flag_file_check(Path(data_dir))
-    _WORKER.warm_s = warm_up()
+    _WORKER.warm_s = warm_up(node_counts)
 
 
 def configure_worker(store: SessionStore, events: Any,
@@ -102,15 +102,20 @@ def _emit(plan_id: str, event: dict[str, Any]) -> None:
         _WORKER.events.put((plan_id, event))
 
 
-def warm_up() -> float:
+def warm_up(node_counts: tuple[int, ...] = ()) -> float:
     """Load (compiling once per machine) the closed-loop step, its rollouts and the
-    tracker of the default vehicle; the wall time it took (s)."""
+    tracker of the default vehicle, and build the whole-plan solvers (default vehicle,
+    cruise) of ``node_counts`` shooting intervals; the wall time it took (s)."""
     started = time.perf_counter()
     sim = ClosedLoopSimulator()
     x0 = np.zeros(12)
     x0[2], x0[6] = 10.0, sim.params.cruise_speed
     sim.rollout(sim.initial_state(x0), np.array([0.0, 10.0, sim.params.cruise_speed]), 10)
     warm_up_tracker(sim.params, sim.dt)
+    if node_counts:
+        problem = build_problem(builtin_scenario("open-water"))
+        if isinstance(problem, PlanningProblem):
+            warm_solvers(problem, node_counts)
     return time.perf_counter() - started
 
 

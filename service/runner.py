@@ -118,7 +118,8 @@ class Runner:
         self.on_outcome = on_outcome
         queue = multiprocessing.get_context("spawn").Queue()
         self.events = EventHub(queue)
-        self._plans = worker_pool(settings, settings.workers, queue)
+        self._plans = worker_pool(settings, settings.workers, queue,
+                                  settings.warm_node_counts)
         self._replans = worker_pool(settings, 1, queue)
         self._jobs: dict[str, Job] = {}
         self._lock = threading.Lock()
@@ -228,11 +229,14 @@ class Runner:
         self.events.close()
 
 
-def worker_pool(settings: Settings, size: int, events: Any = None) -> ProcessPoolExecutor:
+def worker_pool(settings: Settings, size: int, events: Any = None,
+                node_counts: tuple[int, ...] = ()) -> ProcessPoolExecutor:
     """``size`` spawned worker processes, each opening the store and warming up
-    (:func:`rksp.service.jobs.init_worker`); ``events``: their progress queue."""
+    (:func:`rksp.service.jobs.init_worker`: the model, and the whole-plan solvers of
+    ``node_counts`` intervals); ``events``: their progress queue."""
     context = multiprocessing.get_context("spawn")
-    init_args = (str(settings.data_dir), settings.redis_url, settings.session_ttl_s, events)
+    init_args = (str(settings.data_dir), settings.redis_url, settings.session_ttl_s, events,
+                 node_counts)
     return ProcessPoolExecutor(size, mp_context=context, initializer=jobs.init_worker,
                                initargs=init_args)
 

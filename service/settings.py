@@ -16,6 +16,10 @@ variable and the reason, before anything starts.
 | ``RKSP_MAX_BODY_BYTES`` | the largest request body (bytes) | 20,000,000 |
 | ``RKSP_SESSION_TTL_S`` | how long an untouched session is kept in Redis (s) | 86,400 |
 | ``RKSP_REPLAN_BUDGET_S`` | the wall-time budget of one re-plan (s) | 2 |
+| ``RKSP_WARM_NODE_COUNTS`` | whole-plan solvers (shooting intervals) a worker builds | 48,64,96 |
+
+A planning worker builds the whole-plan solvers of ``RKSP_WARM_NODE_COUNTS``
+(each of ``rksp.planner.npo.refine.NODE_COUNTS``, or ``none``) when it starts.
 """
 
 from __future__ import annotations
@@ -25,6 +29,8 @@ import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+
+from rksp.planner.npo.refine import NODE_COUNTS
 
 
 class SettingsError(ValueError):
@@ -49,6 +55,7 @@ class Settings:
     max_body_bytes: int = 20_000_000
     session_ttl_s: float = 86_400.0
     replan_budget_s: float = 2.0
+    warm_node_counts: tuple[int, ...] = (48, 64, 96)
 
     @classmethod
     def from_env(cls, env: Mapping[str, str] | None = None) -> Settings:
@@ -66,6 +73,7 @@ class Settings:
             max_body_bytes=_integer(env, "RKSP_MAX_BODY_BYTES", 20_000_000, 1_000, 10**9),
             session_ttl_s=_seconds(env, "RKSP_SESSION_TTL_S", 86_400.0),
             replan_budget_s=_seconds(env, "RKSP_REPLAN_BUDGET_S", 2.0),
+            warm_node_counts=_node_counts(env, "RKSP_WARM_NODE_COUNTS", (48, 64, 96)),
         )
 
 
@@ -93,3 +101,22 @@ def _seconds(env: Mapping[str, str], name: str, default: float) -> float:
     if not math.isfinite(value) or value <= 0.0:
         raise SettingsError(name, f"must be a positive finite number of seconds, got {text!r}")
     return value
+
+
+def _node_counts(env: Mapping[str, str], name: str, default: tuple[int, ...]
+                 ) -> tuple[int, ...]:
+    text = env.get(name)
+    if text is None or not text.strip():
+        return default
+    if text.strip().lower() == "none":
+        return ()
+    try:
+        counts = tuple(int(part) for part in text.split(",") if part.strip())
+    except ValueError:
+        raise SettingsError(name, f"must be comma-separated integers or none, got {text!r}"
+                            ) from None
+    wrong = [n for n in counts if n not in NODE_COUNTS]
+    if wrong:
+        raise SettingsError(name, f"{wrong} not among the node counts plans use"
+                            f" ({', '.join(map(str, NODE_COUNTS))})")
+    return counts

@@ -73,7 +73,7 @@ def prepare(settings: Settings) -> float:
     store = open_store(settings.data_dir, settings.redis_url, settings.session_ttl_s)
     jobs.configure_worker(store, RedisEventSink(client, PREFIX, settings.session_ttl_s),
                           redis_cancel_check(client, PREFIX))
-    return jobs.warm_up()
+    return jobs.warm_up(settings.warm_node_counts)
 
 
 def run_worker(settings: Settings, *, burst: bool = False, name: str | None = None) -> int:

@@ -355,7 +355,8 @@ class MultipleShootingOCP:
             solve_s=solve_time)
 
 
-@lru_cache(maxsize=8)
+@lru_cache(maxsize=16)
 def ocp_for(shape: OCPShape) -> MultipleShootingOCP:
-    """The cached solver of a shape (built on first use)."""
+    """The cached solver of a shape (built on first use; room for a worker's warm
+    whole-plan shapes beside the re-planning sections' own)."""
     return MultipleShootingOCP(shape)

@@ -36,6 +36,11 @@ from rksp.planner.npo.corridor import interval_half_spaces
 from rksp.planner.npo.ocp import OCPShape, OCPSolution, OCPTerms, WarmStart, ocp_for
 
 NODE_SPACING = 5.0           # s, target shooting interval
+#: the shooting-interval counts a plan may get (the nearest, in ratio, to one interval
+#: per NODE_SPACING s): a few fixed shapes, so a worker can build their solvers once,
+#: when it starts (:func:`warm_solvers`), instead of one new solver per plan
+NODE_COUNTS = (10, 12, 16, 20, 24, 32, 40, 48, 64, 80, 96, 128, 160, 192, 256, 320, 384,
+               480, 600)
 SLOTS = 4                    # half-spaces per shooting interval (a node has 2 x SLOTS)
 TRUST = 25.0                 # m per axis a node may move from the warm start
 REACH = 60.0                 # m, obstacles nearer than this get a half-space (> TRUST * sqrt 3)
@@ -90,12 +95,29 @@ def ocp_terms(problem: PlanningProblem) -> OCPTerms:
     return OCPTerms(low, high, vehicle.hotel_power, power_ref, objective.arrive_by_s)
 
 
+def node_count(duration_s: float) -> int:
+    """The shooting intervals of a path of ``duration_s`` s: the one of ``NODE_COUNTS``
+    nearest (in ratio) to one interval per ``NODE_SPACING`` s (so intervals of 4.3-5.8 s
+    between the smallest and the largest count)."""
+    wanted = max(duration_s / NODE_SPACING, 1.0)
+    return min(NODE_COUNTS, key=lambda n: abs(np.log(n / wanted)))
+
+
+def warm_solvers(problem: PlanningProblem, counts: Sequence[int]) -> float:
+    """Build (or find cached) the whole-plan solvers of ``problem``'s vehicle and
+    objective for each of ``counts`` shooting intervals; the wall time it took (s)."""
+    started = time.perf_counter()
+    for n in counts:
+        ocp_for(ocp_shape(problem, int(n)))
+    return time.perf_counter() - started
+
+
 def _warm_start(traj: Trajectory, nodes: int | None = None) -> WarmStart:
-    """``traj`` sampled at ``nodes`` + 1 evenly spaced nodes (default: one interval per
-    ``NODE_SPACING`` s, 10 to 600), each node's actuators the mean of the controls
-    flown within half an interval of it."""
+    """``traj`` sampled at ``nodes`` + 1 evenly spaced nodes (default:
+    :func:`node_count`), each node's actuators the mean of the controls flown within
+    half an interval of it."""
     T0 = traj.duration
-    n = nodes or int(np.clip(round(T0 / NODE_SPACING), 10, 600))
+    n = nodes or node_count(T0)
     times = np.linspace(0.0, T0, n + 1)
     index = np.clip(np.searchsorted(traj.t, times), 0, len(traj.t) - 1)
     edges = np.clip(np.searchsorted(traj.t, times + 0.5 * T0 / n), 1, len(traj.t))

@@ -18,7 +18,7 @@ from rksp.planner.core.problem import PlanningProblem, build_problem
 from rksp.planner.core.scenario import builtin_scenario
 from rksp.planner.core.trajectory import Trajectory
 from rksp.planner.npo.follow import WaypointFollower
-from rksp.planner.npo.refine import NODE_SPACING, refine
+from rksp.planner.npo.refine import NODE_COUNTS, node_count, refine
 from rksp.planner.pipeline import plan
 from rksp.planner.rkp.planner import RKPSettings
 from tests.planner.npo import scenes
@@ -148,4 +148,13 @@ def test_an_obstacle_free_path_is_refined(los_sim: ClosedLoopSimulator) -> None:
     assert certificate is not None and certificate.min_clearance_m is None
     assert certificate.max_tracking_deviation_m <= 2.0
     assert result.stats.optimised_duration_s is not None
-    assert result.stats.nodes == round(warm.duration / NODE_SPACING)
+    assert result.stats.nodes == node_count(warm.duration) in NODE_COUNTS
+
+
+def test_node_counts_are_the_nearest_fixed_shape_to_five_second_intervals() -> None:
+    assert node_count(335.0) == 64            # 67 wanted
+    assert node_count(1800.0) == 384          # 360 wanted
+    assert node_count(1.0) == 10 and node_count(1e6) == 600
+    for duration in np.linspace(60.0, 2900.0, 300):
+        spacing = duration / node_count(duration)
+        assert 4.3 <= spacing <= 5.8, (duration, spacing)
