@@ -211,10 +211,12 @@ async def livez() -> dict[str, str]:
 
 @router.get("/readyz")
 async def readyz(state: State) -> JSONResponse:
-    """The store answers and the workers are warm."""
+    """The store answers, some planning worker is there, and the workers are warm."""
     store_ok = await run_in_threadpool(state.store.ping)
-    ready = store_ok and bool(state.warm_up_s)
+    workers = await run_in_threadpool(state.runner.planning_workers)
+    ready = store_ok and workers > 0 and bool(state.warm_up_s)
     return JSONResponse({"status": "ready" if ready else "not ready", "store": store_ok,
+                         "planning_workers": workers,
                          "workers_warm_s": [round(w, 3) for w in state.warm_up_s]},
                         status_code=200 if ready else 503)
 

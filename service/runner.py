@@ -70,6 +70,7 @@ class PlanRunner(Protocol):
 
     def warm(self) -> list[float]: ...
     def queue_depth(self) -> int: ...
+    def planning_workers(self) -> int: ...
     def submit_plan(self, plan_id: str, owner: str, scenario: dict[str, Any],
                     options: dict[str, Any]) -> None: ...
     def view(self, plan_id: str) -> JobView | None: ...
@@ -130,6 +131,10 @@ class Runner:
         futures = [self._plans.submit(jobs.worker_warm_s) for _ in range(self.settings.workers)]
         futures.append(self._replans.submit(jobs.worker_warm_s))
         return [f.result() or 0.0 for f in futures]
+
+    def planning_workers(self) -> int:
+        """The planning worker processes (the pool's size)."""
+        return self.settings.workers
 
     def queue_depth(self) -> int:
         """Plans waiting or running."""

@@ -35,7 +35,7 @@ from concurrent.futures import Future
 from typing import Any
 
 import redis
-from rq import Queue
+from rq import Queue, Worker
 from rq.job import Job, JobStatus
 from rq.registry import StartedJobRegistry
 
@@ -106,6 +106,10 @@ class RQRunner:
         """Warm this replica's re-planning process; its warm-up time (s).  The plan
         workers warm themselves (``rksp worker``)."""
         return [self._replans.submit(jobs.worker_warm_s).result() or 0.0]
+
+    def planning_workers(self) -> int:
+        """The ``rksp worker`` processes registered on the plan queue now."""
+        return int(Worker.count(queue=self.queue))
 
     def queue_depth(self) -> int:
         """Plans waiting or running, over every replica and worker."""

@@ -91,6 +91,8 @@ def planned(topology: Topology) -> dict[str, Any]:
 def test_plan_through_a_replan_through_b(topology: Topology,
                                          planned: dict[str, Any]) -> None:
     assert planned["status"] == "EXACT" and planned["version"] == 2
+    ready = httpx.get(f"{topology.url('a')}/readyz", timeout=30.0).json()
+    assert ready["status"] == "ready" and ready["planning_workers"] == 2   # over Redis
     seen_by_b = httpx.get(f"{topology.url('b')}/plans/{planned['plan_id']}", timeout=30.0)
     assert seen_by_b.status_code == 200
     assert len(seen_by_b.json()["trajectory"]) == len(planned["trajectory"])
