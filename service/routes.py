@@ -85,12 +85,12 @@ async def post_plan(body: PlanRequest, state: State,
     except QueueFullError as err:
         raise ApiError(503, "OVERLOADED", str(err),
                        headers={"Retry-After": str(err.retry_after_s)}) from None
-    if not await state.runner.wait(plan_id, body.options.wait_s):
-        view = await run_in_threadpool(state.runner.view, plan_id)
-        return _accepted(plan_id, view.state if view is not None else "PENDING", 1)
+    done = await state.runner.wait(plan_id, body.options.wait_s)
+    view = await run_in_threadpool(state.runner.view, plan_id)
+    if not done and view is not None and view.active:   # (it may have ended just now)
+        return _accepted(plan_id, view.state, 1)
     record = await _record(state, plan_id, owner)
     if record is None:
-        view = await run_in_threadpool(state.runner.view, plan_id)
         failure = view.failure if view is not None else None
         raise ApiError(500, "INTERNAL", f"the planning job of {plan_id!r} ended without"
                        f" storing a plan: {failure or 'no reason known'}", "plan_id")

@@ -325,6 +325,7 @@ def test_installed_rksp_is_the_wheel_not_the_checkout(wheels: Wheels, planner_ve
     assert seen["vehicle_table"]
 
 
+@pytest.mark.slow   # the whole demo again (the checkout's is tests/test_project.py's)
 def test_demo_runs_from_the_installed_wheel(planner_venv: Path, tmp_path: Path) -> None:
     result = _run([_bin(planner_venv, "rksp"), "demo", "--plot", "demo.png"], cwd=tmp_path,
                   timeout=RUN_TIMEOUT)

@@ -95,7 +95,9 @@ def test_the_initial_plan_does_not_see_the_moving_spheres() -> None:
     assert np.array_equal(again.trajectory.controls, initial.trajectory.controls)
 
 
-@pytest.mark.parametrize("seed", range(5))
+# seeds 2-4 are the benchmark-style repeats: ``pytest -m slow`` runs them
+@pytest.mark.parametrize("seed", [0, 1, *(pytest.param(s, marks=pytest.mark.slow)
+                                          for s in (2, 3, 4))])
 def test_refined_dynamic_missions_avoid_spheres_timed_for_their_plan(seed: int) -> None:
     raw, _ = builtin("dynamic")
     initial = initial_plan("dynamic", seed)
@@ -180,7 +182,7 @@ def _drag_ratio(problem: PlanningProblem, mission: MissionResult) -> float:
 
 
 # refinement brings seeds 0-3 to one plan of unknown-static: 0 and 4 fly two missions
-@pytest.mark.parametrize("seed", [0, 4])
+@pytest.mark.parametrize("seed", [0, pytest.param(4, marks=pytest.mark.slow)])
 def test_missions_with_more_drag_than_the_model_avoid_the_hidden_obstacles(seed: int
                                                                           ) -> None:
     raw, problem = builtin("unknown-static")

@@ -10,7 +10,9 @@ from tests.mission.runs import builtin, flown
 from tests.mission.truth import assert_arrived, assert_clear
 
 
-@pytest.mark.parametrize("seed", range(5))
+# seeds 2-4 are the benchmark-style repeats: ``pytest -m slow`` runs them
+@pytest.mark.parametrize("seed", [0, 1, *(pytest.param(s, marks=pytest.mark.slow)
+                                          for s in (2, 3, 4))])
 def test_unknown_static_missions_avoid_the_hidden_obstacles(seed: int) -> None:
     raw, _ = builtin("unknown-static")
     mission = flown("unknown-static", seed)

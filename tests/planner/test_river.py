@@ -7,6 +7,7 @@ import copy
 from functools import lru_cache
 
 import numpy as np
+import pytest
 
 from rksp.dynamics.actuators import trimmed
 from rksp.dynamics.tracking import track_reference
@@ -44,6 +45,7 @@ def _arrival(problem: PlanningProblem, t: np.ndarray, states: np.ndarray) -> flo
     return float(t[inside[0]]) if len(inside) else None
 
 
+@pytest.mark.slow   # two whole plans and two flights of the river: bench.river's run
 def test_the_plan_that_knows_the_current_arrives_measurably_sooner() -> None:
     in_current = _problem(True)
     aware, unaware = _planned(True), _planned(False)

@@ -297,3 +297,15 @@ def test_a_version_the_plan_does_not_have_is_a_404(client: httpx.Client,
     assert error["code"] == "NOT_FOUND" and error["request_id"] == response.headers[
         "X-Request-ID"]
 
+
+
+def test_a_plan_that_ends_while_its_answer_is_made_is_never_a_500(
+        client: httpx.Client) -> None:
+    # rejected at once (a deadline sooner than the straight line): the job can end
+    # between the wait for it and the look at it, which once gave a 500 (schemathesis)
+    body = scenario(wait_s=0.0, speed=10.0, arrive_by_s=5e-324)
+    for _ in range(8):
+        response = client.post("/plan", json=body)
+        assert response.status_code in (200, 202), response.text
+        if response.status_code == 200:
+            assert response.json()["status"] == "INVALID_PROBLEM"

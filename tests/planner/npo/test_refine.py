@@ -60,7 +60,9 @@ def assert_flyable(payload: dict, raw: dict) -> None:
         assert np.abs(fine[:3] - states[k + 1, :3]).max() < 1e-3
 
 
-@pytest.mark.parametrize("name", ["open-water", "narrow-passage", "maze-like", "unknown-static"])
+@pytest.mark.parametrize("name", ["open-water", "narrow-passage", "unknown-static",
+                                  # the longest path (~360 nodes): a benchmark-sized run
+                                  pytest.param("maze-like", marks=pytest.mark.slow)])
 def test_refined_plans_are_accepted_and_flyable(name: str, sim: ClosedLoopSimulator) -> None:
     raw, problem = load(name)
     result = plan(problem, RKPSettings(seed=0), Deadline.after(120.0), sim=sim)
