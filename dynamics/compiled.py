@@ -69,7 +69,7 @@ def _generate(function: ca.Function, directory: Path) -> Path:
     return directory / name
 
 
-def _shared_object(function: ca.Function) -> Path | None:
+def shared_object(function: ca.Function) -> Path | None:
     """Compile ``function`` to a cached shared object; None when that is impossible."""
     compiler = _compiler()
     if compiler is None:
@@ -132,7 +132,7 @@ def compile_function(function: ca.Function) -> tuple[ca.Function, str]:
     function : a CasADi function with the same signature.
     backend : ``"compiled-c"`` or ``"casadi-vm"``.
     """
-    library = _shared_object(function)
+    library = shared_object(function)
     if library is None:
         return function, VM_BACKEND
     return ca.external(function.name(), str(library)), C_BACKEND
@@ -178,5 +178,5 @@ class NativeFunction:
 
 def compile_native(function: ca.Function) -> NativeFunction | None:
     """``function`` compiled and wrapped as a :class:`NativeFunction`, or None."""
-    library = _shared_object(function)
+    library = shared_object(function)
     return None if library is None else NativeFunction(function, library)

@@ -83,7 +83,7 @@ class ClosedLoopSimulator:
         self.substeps = substeps
         self.guidance = guidance
         self.current = current
-        symbolic = _closed_loop_step(self.params, self.gains, dt, substeps, guidance, current)
+        symbolic = closed_loop_step(self.params, self.gains, dt, substeps, guidance, current)
         self.step, self.backend = compile_function(symbolic) if compiled else (symbolic,
                                                                                 VM_BACKEND)
         self.vehicle_step = _vehicle_step(self.params, dt, substeps, current)
@@ -180,7 +180,7 @@ def _reference_matrix(reference: np.ndarray, n_steps: int) -> np.ndarray:
 
 
 @lru_cache(maxsize=16)
-def _closed_loop_step(p: VehicleParameters, gains: AutopilotGains, dt: float,
+def closed_loop_step(p: VehicleParameters, gains: AutopilotGains, dt: float,
                       substeps: int, guidance: str, current: CurrentField) -> ca.Function:
     s = ca.SX.sym("s", NS)
     reference = ca.SX.sym("reference", 3)

@@ -31,10 +31,10 @@ from rksp.dynamics.parameters import ParameterError, VehicleParameters
 from rksp.planner.core.objective import Objective
 from rksp.planner.core.outcome import Rejection
 from rksp.planner.core.problem import (
-    _current_problem,
-    _point_problem,
-    _start_motion_problem,
     build_problem,
+    current_problem,
+    point_problem,
+    start_motion_problem,
 )
 from rksp.planner.core.scenario import Scenario, ScenarioError, parse_scenario
 from rksp.planner.core.validity import ValidityChecker
@@ -134,17 +134,17 @@ def problem_checks(scenario: Scenario) -> list[str]:
     except ParameterError as err:
         return [f"vehicle.{err.field}: {err.reason}"]
     problems = []
-    motion = _start_motion_problem(scenario, vehicle)
+    motion = start_motion_problem(scenario, vehicle)
     if motion is not None:
         problems.append(motion.message)
     checker = ValidityChecker(scenario.obstacles, scenario.clearance, scenario.bounds_min,
                               scenario.bounds_max)
     for name, point in (("start", scenario.start_position), ("goal", scenario.goal_position)):
-        reason = _point_problem(point, checker)
+        reason = point_problem(point, checker)
         if reason:
             problems.append(f"{name}.position: {reason}")
     if not problems and not scenario.current.is_still:
-        reason = _current_problem(scenario, vehicle, Objective())
+        reason = current_problem(scenario, vehicle, Objective())
         if reason:
             problems.append(f"current: {reason}")
     return problems

@@ -20,8 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from rksp.dynamics.compiled import _shared_object
-from rksp.dynamics.simulator import ClosedLoopSimulator, _closed_loop_step
+from rksp.dynamics.compiled import shared_object
+from rksp.dynamics.simulator import ClosedLoopSimulator, closed_loop_step
 from rksp.planner.core.problem import PlanningProblem
 from rksp.planner.core.scenario import Obstacle
 
@@ -65,9 +65,9 @@ def step_library(problem: PlanningProblem) -> tuple[Path, str, float]:
     """The compiled closed-loop step our simulator flies for ``problem``: the shared
     object, the function's name and its step (s)."""
     sim = ClosedLoopSimulator(problem.vehicle, current=problem.current)
-    symbolic = _closed_loop_step(sim.params, sim.gains, sim.dt, sim.substeps, "autopilot",
+    symbolic = closed_loop_step(sim.params, sim.gains, sim.dt, sim.substeps, "autopilot",
                                  sim.current)
-    library = _shared_object(symbolic)
+    library = shared_object(symbolic)
     if library is None:
         raise PeerError("the closed-loop peer needs the compiled step: no C compiler")
     return library, symbolic.name(), sim.dt

@@ -106,7 +106,7 @@ def _start_state(scenario: Scenario) -> np.ndarray:
     return x
 
 
-def _start_motion_problem(scenario: Scenario, vehicle: VehicleParameters) -> Rejection | None:
+def start_motion_problem(scenario: Scenario, vehicle: VehicleParameters) -> Rejection | None:
     """A start pitch beyond the vehicle's limit or a start speed beyond its top speed."""
     if abs(scenario.start_pitch) > vehicle.pitch_cmd_max:
         return Rejection(f"|{scenario.start_pitch:g}| rad exceeds the pitch limit"
@@ -119,7 +119,7 @@ def _start_motion_problem(scenario: Scenario, vehicle: VehicleParameters) -> Rej
     return None
 
 
-def _point_problem(point: np.ndarray, checker: ValidityChecker) -> str | None:
+def point_problem(point: np.ndarray, checker: ValidityChecker) -> str | None:
     """Why ``point`` (m) cannot be a start or goal, or None."""
     if not checker.in_bounds(point)[0]:
         return f"{np.round(point, 3).tolist()} is outside bounds"
@@ -139,7 +139,7 @@ def _point_problem(point: np.ndarray, checker: ValidityChecker) -> str | None:
     return None
 
 
-def _current_problem(scenario: Scenario, vehicle: VehicleParameters,
+def current_problem(scenario: Scenario, vehicle: VehicleParameters,
                      objective: Objective) -> str | None:
     """Why the current keeps the vehicle from the goal, or None: the conservative check
     of :mod:`rksp.planner.core.reachability` at the speed through the water the objective
@@ -170,20 +170,20 @@ def build_problem(raw: Mapping[str, Any] | Scenario,
         return Rejection(err.reason, PlanStatus.INVALID_PROBLEM, f"vehicle.{err.field}")
     objective = objective or Objective()
     distance = float(np.linalg.norm(scenario.goal_position - scenario.start_position))
-    rejection = (_start_motion_problem(scenario, vehicle)
+    rejection = (start_motion_problem(scenario, vehicle)
                  or objective_problem(objective, vehicle, distance))
     if rejection:
         return rejection
     vehicle = dataclasses.replace(vehicle, cruise_speed=objective.planning_speed(vehicle))
     checker = ValidityChecker(scenario.obstacles, scenario.clearance, scenario.bounds_min,
                               scenario.bounds_max)
-    reason = _point_problem(scenario.start_position, checker)
+    reason = point_problem(scenario.start_position, checker)
     if reason:
         return Rejection(reason, PlanStatus.INVALID_START, "start.position")
-    reason = _point_problem(scenario.goal_position, checker)
+    reason = point_problem(scenario.goal_position, checker)
     if reason:
         return Rejection(reason, PlanStatus.INVALID_GOAL, "goal.position")
-    reason = _current_problem(scenario, vehicle, objective)
+    reason = current_problem(scenario, vehicle, objective)
     if reason:
         return Rejection(reason, PlanStatus.INVALID_GOAL, "current")
     return PlanningProblem(scenario, vehicle, _start_state(scenario), checker, objective)
