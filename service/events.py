@@ -68,10 +68,6 @@ class EventHub:
         for loop, flag in waiters:
             loop.call_soon_threadsafe(flag.set)
 
-    def events(self, plan_id: str) -> list[dict[str, Any]]:
-        """The events of ``plan_id`` kept (the last ``HISTORY``)."""
-        return [event for _, event in self.indexed(plan_id)]
-
     def indexed(self, plan_id: str) -> list[tuple[int, dict[str, Any]]]:
         """The kept events of ``plan_id`` with their index among all it ever had."""
         with self._lock:

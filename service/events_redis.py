@@ -98,10 +98,6 @@ class RedisEventHub:
         """Append ``event`` to the plan's events (e.g. a cancellation the API decided)."""
         self._sink.put((plan_id, event))
 
-    def events(self, plan_id: str) -> list[dict[str, Any]]:
-        """The events of ``plan_id`` kept (the last ``HISTORY``)."""
-        return [event for _, event in self.indexed(plan_id)]
-
     def indexed(self, plan_id: str) -> list[tuple[int, dict[str, Any]]]:
         """The kept events of ``plan_id`` with their index among all it ever had."""
         with self._redis.pipeline() as pipe:

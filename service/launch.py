@@ -7,7 +7,7 @@ caller's own ``RKSP_*`` variables are not passed on, so a test's server is
 what the test says), logs its stderr to a file (a pipe nobody reads would
 block it), waits for ``/readyz``, and on :meth:`ServerProcess.stop` terminates
 it and reaps any worker process it left (Linux ``/proc``).  :class:`WorkerProcess`
-runs ``python -m rksp.service.worker`` (a scale-out worker; :meth:`WorkerProcess.
+runs ``rksp worker`` (a scale-out worker; :meth:`WorkerProcess.
 kill` takes its work horse down with it, as a lost machine would).
 """
 
@@ -118,7 +118,7 @@ class WorkerProcess:
         offset = self.log.stat().st_size if self.log.exists() else 0
         with self.log.open("ab") as log:
             self.process = subprocess.Popen(
-                [sys.executable, "-m", "rksp.service.worker", "--name", self.name],
+                [sys.executable, "-m", "rksp.service.cli", "worker", "--name", self.name],
                 env=env, stdout=log, stderr=log)
         while time.perf_counter() - started < self.ready_timeout_s:
             with self.log.open("rb") as log:

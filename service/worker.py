@@ -101,24 +101,3 @@ def run_worker(settings: Settings, *, burst: bool = False, name: str | None = No
         return 2
     worker.work(burst=burst, with_scheduler=False)
     return 0
-
-
-def main() -> int:
-    """``python -m rksp.service.worker [--burst] [--name NAME]`` (what ``rksp worker``
-    runs), settings from the ``RKSP_*`` variables."""
-    args = sys.argv[1:]
-    burst = "--burst" in args
-    name = args[args.index("--name") + 1] if "--name" in args[:-1] else None
-    try:
-        settings = Settings.from_env()
-    except SettingsError as err:
-        print(f"rksp worker: {err}", file=sys.stderr)
-        return 2
-    return run_worker(settings, burst=burst, name=name)
-
-
-if __name__ == "__main__":
-    # run the module's own copy (``rksp.service.worker``), whose state RQ's jobs see
-    from rksp.service.worker import main as worker_main
-
-    sys.exit(worker_main())
