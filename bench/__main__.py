@@ -4,8 +4,10 @@ Run: ``.venv/bin/python -m bench [--quick] [--out DIR]`` (default ``bench/result
 writes ``DIR/latest.json`` (one record per run), ``DIR/report.md`` and PNG figures.
 A re-run resumes: runs already in ``latest.json`` with the same key (scenario,
 planner, seed, budget, code version) are skipped unless ``--fresh``.  The OMPL peers
-need their driver built first (``bench/peers/build.sh``); without it they are left
-out, and the report says so.  ``bench/README.md`` says what each figure means.
+run through their C++ driver (``bench/peers/build.sh``); without it, through OMPL's
+Python bindings (RRT, KPIECE1 and EST on the kinematic model; the other peers are
+then failed records with the reason), and the report says which ran.
+``bench/README.md`` says what each figure means.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from pathlib import Path
 from bench.harness import planners as registry
 from bench.harness import scenarios as catalogue
 from bench.harness.peers import driver
+from bench.harness.peers_python import ompl_version
 from bench.harness.records import Results
 from bench.harness.report import build_report
 from bench.harness.runner import RunPlan, run
@@ -68,9 +71,14 @@ def _plan(args: argparse.Namespace) -> RunPlan:
         catalogue.scenario(name)          # a clear error for an unknown name
     chosen = registry.select(args.planners)
     if driver() is None and any(p in registry.PEERS for p in chosen):
-        print("OMPL peers left out: their driver is not built (run bench/peers/build.sh)",
-              file=sys.stderr)
-        chosen = [p for p in chosen if p not in registry.PEERS]
+        if ompl_version() is None:
+            print("OMPL peers left out: their driver is not built (run bench/peers/build.sh)"
+                  " and OMPL's Python bindings are not installed", file=sys.stderr)
+            chosen = [p for p in chosen if p not in registry.PEERS]
+        else:
+            print("OMPL peers: no C++ driver (bench/peers/build.sh); running OMPL's Python"
+                  " bindings (RRT, KPIECE1, EST on the kinematic model; the others are"
+                  " failed records)", file=sys.stderr)
     seeds = args.seeds if args.seeds is not None else preset.seeds
     budget = args.budget if args.budget is not None else preset.budget_s
     refine = args.refine_budget if args.refine_budget is not None else preset.refine_budget_s

@@ -6,8 +6,10 @@
   searches for at most the budget; NPO gets ``refine_budget`` s more.  A path found
   after the budget does not count (RKP may use what the refinement would have had).
 - ``PLANNER/MODEL``: OMPL's control planner (SST, RRT, KPIECE1, EST, PDST) on the
-  ``kinematic`` or the ``closed-loop`` model (:mod:`bench.harness.peers`), within the
-  budget, judged as :mod:`bench.harness.judge` says.
+  ``kinematic`` or the ``closed-loop`` model (:mod:`bench.harness.peers`; without the
+  C++ driver, OMPL's Python bindings on the kinematic model,
+  :mod:`bench.harness.peers_python`), within the budget, judged as
+  :mod:`bench.harness.judge` says.
 
 Every planner gets the same scenario, known obstacles, budget and seed.
 """
@@ -20,7 +22,8 @@ from typing import Any
 import numpy as np
 
 from bench.harness.judge import Verdict, closed_loop_trajectory, fly_kinematic, judge
-from bench.harness.peers import MODELS, PLANNERS, PeerError, run_peer
+from bench.harness.peers import MODELS, PLANNERS, PeerError, driver, run_peer
+from bench.harness.peers_python import python_label, run_python_peer
 from bench.harness.records import Record
 from rksp.dynamics.simulator import ClosedLoopSimulator
 from rksp.planner.core.deadline import Deadline
@@ -115,15 +118,20 @@ def run_rksp(problem: PlanningProblem, sim: ClosedLoopSimulator, seed: int, budg
 def run_ompl(problem: PlanningProblem, name: str, seed: int, budget_s: float, workdir: Path,
              base: dict[str, Any]) -> list[Record]:
     """A peer's run (module docstring) as one record; a driver failure is a record too,
-    with its reason (never a silent gap)."""
+    with its reason (never a silent gap).  Without the C++ driver the peer runs through
+    OMPL's Python bindings (:mod:`bench.harness.peers_python`): ``implementation`` says
+    which (``ompl-cpp`` or ``ompl-python``, with OMPL's version)."""
     planner, model = name.split("/")
     common = {**base, "planner": name, "model": MODEL_NAMES[model]}
+    cpp = driver() is not None
     try:
-        result = run_peer(problem, planner, model, budget_s, seed, workdir)
+        result = (run_peer(problem, planner, model, budget_s, seed, workdir) if cpp
+                  else run_python_peer(problem, planner, model, budget_s, seed))
     except PeerError as err:
-        return [Record(**common, implementation="ompl-cpp", solved=False,
-                       verified=False, reason=f"driver: {err}")]
-    common["implementation"] = f"ompl-cpp {result.ompl_version}"
+        return [Record(**common, implementation="ompl-cpp" if cpp else python_label(),
+                       solved=False, verified=False,
+                       reason=f"{'driver' if cpp else 'Python fallback'}: {err}")]
+    common["implementation"] = f"{'ompl-cpp' if cpp else 'ompl-python'} {result.ompl_version}"
     if not result.solved:
         left = result.distance_to_goal_m
         return [Record(**common, solved=False, verified=False,

@@ -27,6 +27,7 @@ ROOT = Path(__file__).resolve().parents[2]
 VERSIONED = ("dynamics", "planner", "mission", "bench/peers/src", "bench/peers/CMakeLists.txt",
              *(f"bench/harness/{m}" for m in ("astar.c", "families.py", "harbour.py",
                                                "judge.py", "occupancy.py", "peers.py",
+                                               "peers_python.py",
                                                "planners.py", "reference.py", "missions.py")))
 FORMAT = 1
 

@@ -55,11 +55,24 @@ def current_runs(results: Results) -> list[Record]:
 
 
 def _peers_line(runs: list[Record]) -> str:
-    kinds = sorted({r.implementation for r in runs if r.planner in PEERS})
+    kinds: dict[str, set[str]] = {}
+    for r in runs:
+        if r.planner in PEERS:
+            kinds.setdefault(r.implementation, set()).add(r.planner)
     if not kinds:
         return "No OMPL peer ran."
-    return ("OMPL peers ran as: " + ", ".join(kinds) + " (`ompl-cpp`: the C++ driver"
-            " `bench/peers/rksp_ompl_peer` against Debian's libompl-dev).")
+    line = "OMPL peers ran as: " + "; ".join(f"{k} ({', '.join(sorted(kinds[k]))})"
+                                              for k in sorted(kinds)) + "."
+    if any(k.startswith("ompl-cpp") for k in kinds):
+        line += (" `ompl-cpp`: the C++ driver `bench/peers/build/rksp_ompl_peer` against"
+                 " Debian's libompl-dev.")
+    if any(k.startswith("ompl-python") for k in kinds):
+        line += (" `ompl-python`: the fallback without the driver, OMPL's Python bindings"
+                 " (PyPI `ompl`) with Python callbacks, several times slower than the"
+                 " driver (its times are not the C++ driver's); it constructs RRT, KPIECE1"
+                 " and EST on the kinematic model only, so SST, PDST and the closed-loop"
+                 " peers are failed records that say so.")
+    return line
 
 
 def _header(results: Results, runs: list[Record]) -> list[str]:

@@ -23,6 +23,7 @@ import numpy as np
 from bench.harness import scenarios as catalogue
 from bench.harness.missions import MISSION, MISSION_SCENARIOS, run_mission
 from bench.harness.peers import driver
+from bench.harness.peers_python import ompl_version
 from bench.harness.planners import RKSP, record_names, run_ompl, run_rksp
 from bench.harness.records import Record, Results, code_version
 from bench.harness.reference import reference_path
@@ -109,8 +110,12 @@ def run(plan: RunPlan, out: Path, fresh: bool = False,
     version = code_version()
     results.meta = {"code_version": version, "machine": machine(),
                     "plan": plan.__dict__, "ompl_driver": str(driver() or "not built"),
+                    "ompl_python": ompl_version() or "not installed",
                     "started": time.strftime("%Y-%m-%d %H:%M:%S")}
-    done = results.keys()
+    # once the driver is built, the runs the Python bindings made are run again by it
+    built = driver() is not None
+    done = {r.key for r in results.runs
+            if not (built and r.implementation.startswith("ompl-python"))}
     workdir = Path(tempfile.mkdtemp(prefix="rksp-bench-"))
     for name in plan.scenarios:
         _reference(name, results, version, log)
