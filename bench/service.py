@@ -349,9 +349,12 @@ def main() -> None:
           f" {sys.version.split()[0]}, {_load()} at the start; every figure below comes"
           f" from this one run{' (--quick)' if args.quick else ''}", flush=True)
     with tempfile.TemporaryDirectory(prefix="rksp-bench-") as tmp:
+        defaults = Settings()
         server = Server(Path(tmp), {"RKSP_WORKERS": "2", "RKSP_QUEUE_LIMIT": "64",
+                                    "RKSP_REPLAN_WORKERS": str(defaults.replan_workers),
+                                    "RKSP_PLANNING_NICE": str(defaults.planning_nice),
                                     "RKSP_WARM_NODE_COUNTS": ",".join(
-                                        map(str, Settings().warm_node_counts))})
+                                        map(str, defaults.warm_node_counts))})
         try:
             _run(server, n_plans, rounds, levels, args.seed, args.time_budget, args.quick)
         finally:
@@ -363,7 +366,8 @@ def _run(server: Server, n_plans: int, rounds: int, levels: tuple[int, ...], see
     ready_s = server.start()
     ready = server.ready
     url = server.url
-    print(f"server: rksp serve, RKSP_WORKERS=2, RKSP_QUEUE_LIMIT=64, own data dir;"
+    print(f"server: rksp serve, RKSP_WORKERS=2, RKSP_QUEUE_LIMIT=64, re-planning processes"
+          f" and planning niceness as by default, own data dir;"
           f" seed {seed}, time_budget_s {budget:g}, refine on", flush=True)
     water = _plan_body("open-water", seed, budget)
 

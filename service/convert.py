@@ -11,8 +11,10 @@ meet the planner's dataclasses.
   :class:`~rksp.planner.core.outcome.Rejection` becomes a
   :class:`~rksp_client.types.Plan` (:func:`plan_of`, :func:`rejected_plan`), a
   :class:`~rksp.planner.lrk.update.ReplanResult` a
-  :class:`~rksp_client.types.ReplanResponse` (:func:`replan_response`), every
-  non-finite figure null first (:func:`finite_json`).
+  :class:`~rksp_client.types.ReplanResponse` (:func:`replan_response`; the
+  re-planning process answers its plain JSON data, :func:`replan_answer`, serialised
+  once, without validating what it built itself), every non-finite figure null first
+  (:func:`finite_json`).
 
 The library's ``ObstacleUpdate`` is cumulative: a re-plan applies its static
 obstacles to the scenario's own, not to the previous call's.  A session
@@ -214,12 +216,20 @@ def measured_state(request: ReplanRequest) -> np.ndarray | None:
                     dtype=float)
 
 
-def replan_response(plan_id: str, result: ReplanResult, start_t: float) -> ReplanResponse:
-    """The answer to a re-plan requested at mission time ``start_t`` (s): for
-    ``STILL_VALID`` no section; otherwise the new plan's samples from the last one at or
-    before ``start_t`` on (``section_from_t`` is that sample's time; the re-planned
-    sections and the re-timed rest of the plan all come later).  ``stats`` are the call's
-    figures with the methods ``tried``."""
+def replan_answer(plan_id: str, result: ReplanResult, start_t: float) -> dict[str, Any]:
+    """The answer to a re-plan requested at mission time ``start_t`` (s), as the wire's
+    JSON data (a :class:`~rksp_client.types.ReplanResponse` without
+    ``refinement_follows``): for ``STILL_VALID`` no section; otherwise the new plan's
+    samples from the last one at or before ``start_t`` on (``section_from_t`` is that
+    sample's time; the re-planned sections and the re-timed rest of the plan all come
+    later).  ``stats`` are the call's figures with the methods ``tried``.
+
+    Raises
+    ------
+    ValueError
+        When the new plan holds a non-finite number (JSON has none; never expected of a
+        simulated plan, so never answered as if it were one).
+    """
     stats = finite_json({**json_value(result.stats), "tried": json_value(result.tried)})
     section: list[dict[str, Any]] = []
     section_from_t = None
@@ -227,10 +237,17 @@ def replan_response(plan_id: str, result: ReplanResult, start_t: float) -> Repla
     if result.status is not ReplanStatus.STILL_VALID and len(tr.t):
         first = max(int(np.searchsorted(tr.t, start_t, side="right")) - 1, 0)
         water = None if tr.velocity_water is None else tr.velocity_water[first:]
-        section = Trajectory(tr.t[first:], tr.states[first:], tr.controls[first:],
-                             water).to_samples()
+        ahead = Trajectory(tr.t[first:], tr.states[first:], tr.controls[first:], water)
+        if not all(np.isfinite(a).all() for a in (ahead.t, ahead.states, ahead.controls,
+                                                   ahead.water_velocity)):
+            raise ValueError(f"the re-planned plan of {plan_id!r} holds a non-finite number")
+        section = ahead.to_samples()
         section_from_t = section[0]["t"]
-    return ReplanResponse.model_validate({
-        "plan_id": plan_id, "version": result.version, "status": result.status.value,
-        "method": None if result.method is None else result.method.value,
-        "section_from_t": section_from_t, "section": section, "stats": stats})
+    return {"plan_id": plan_id, "version": result.version, "status": result.status.value,
+            "method": None if result.method is None else result.method.value,
+            "section_from_t": section_from_t, "section": section, "stats": stats}
+
+
+def replan_response(plan_id: str, result: ReplanResult, start_t: float) -> ReplanResponse:
+    """:func:`replan_answer` as the validated wire type."""
+    return ReplanResponse.model_validate(replan_answer(plan_id, result, start_t))

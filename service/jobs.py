@@ -15,6 +15,7 @@ and then, per job:
 from __future__ import annotations
 
 import dataclasses
+import os
 import time
 from collections import OrderedDict
 from collections.abc import Callable
@@ -82,10 +83,13 @@ _WORKER = WorkerState()
 
 
 def init_worker(data_dir: str, redis_url: str | None, ttl_s: float,
-                events: Any = None, node_counts: tuple[int, ...] = ()) -> None:
-    """Process initialiser of the embedded pools: open the store, keep the progress
-    queue, look for cancellation flags in ``data_dir``, and warm the compiled model and
-    the whole-plan solvers of ``node_counts`` shooting intervals."""
+                events: Any = None, node_counts: tuple[int, ...] = (), nice: int = 0) -> None:
+    """Process initialiser of the embedded pools: run ``nice`` steps nicer, open the
+    store, keep the progress queue, look for cancellation flags in ``data_dir``, and
+    warm the compiled model and the whole-plan solvers of ``node_counts`` shooting
+    intervals."""
+    if nice:
+        os.nice(nice)
     _WORKER.store = open_store(Path(data_dir), redis_url, ttl_s)
     _WORKER.events, _WORKER.cancelled = events, _flag_file_check(Path(data_dir))
     _WORKER.warm_s = warm_up(node_counts)

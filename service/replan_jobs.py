@@ -20,7 +20,10 @@ from __future__ import annotations
 import hashlib
 import json
 import time
+from dataclasses import dataclass
 from typing import Any
+
+import pydantic_core
 
 from rksp.planner.core.deadline import Deadline
 from rksp.planner.core.outcome import Rejection, ReplanStatus
@@ -32,7 +35,7 @@ from rksp.service.convert import (
     changes_json,
     measured_state,
     obstacle_update,
-    replan_response,
+    replan_answer,
 )
 from rksp.service.jobs import _WORKER, JobError, _store, problem_from
 from rksp.service.store import PlanRecord
@@ -40,6 +43,18 @@ from rksp_client.types import ReplanRequest
 
 #: re-planners a worker keeps warm, most recently used first
 WARM_PROBLEMS = 8
+
+
+@dataclass(frozen=True)
+class ReplanReply:
+    """What the re-planning process hands the API process: the outcome, whether a
+    refinement should follow, and the answer's JSON body (a
+    :class:`~rksp_client.types.ReplanResponse`), serialised here once, so the API
+    process neither unpickles nor re-encodes thousands of samples on its event loop."""
+
+    status: str
+    refinement_follows: bool
+    body: bytes
 
 
 def _problem_key(record: PlanRecord, refine: bool) -> str:
@@ -109,24 +124,25 @@ def _new_version(record: PlanRecord, call: ReplanRequest, result: ReplanResult,
         created_s=record.created_s, updated_s=time.time())
 
 
-def run_replan(owner: str, request: dict[str, Any], budget_s: float) -> dict[str, Any]:
+def run_replan(owner: str, request: dict[str, Any], budget_s: float) -> ReplanReply:
     """Re-plan the version ``request`` names without refining the new section (see the
-    module docstring): the wire's re-plan response as JSON (the plan from the
-    re-planning start on), with ``refinement_follows`` telling whether a refinement
-    should follow; or ``JobError`` (``NOT_FOUND``, ``VERSION_CONFLICT``, ``INVALID_REQUEST``)."""
+    module docstring): the reply with the wire's re-plan response (the plan from the
+    re-planning start on) and whether a refinement should follow; or ``JobError``
+    (``NOT_FOUND``, ``VERSION_CONFLICT``, ``INVALID_REQUEST``)."""
     call = ReplanRequest.model_validate(request)
     record = _latest(owner, call)
     result = _replan(call, record, budget_s, refine=False)
-    answer = replan_response(call.plan_id, result, call.t)
+    answer = replan_answer(call.plan_id, result, call.t)
     if result.status is not ReplanStatus.STILL_VALID:
-        new = _new_version(record, call, result, result.version, answer.stats)
+        new = _new_version(record, call, result, result.version, answer["stats"])
         if not _store().compare_and_set(call.plan_id, call.version, new):
             raise JobError("VERSION_CONFLICT", f"version {call.version} was re-planned by"
                            " another call meanwhile", "version")
     follows = (result.status is ReplanStatus.REPLANNED
                and result.method is not ReplanMethod.TRACK_BACK   # no new section
                and bool(record.options.get("refine", True)))
-    return {**answer.model_dump(mode="json"), "refinement_follows": follows}
+    body = pydantic_core.to_json({**answer, "refinement_follows": follows})
+    return ReplanReply(result.status.value, follows, body)
 
 
 def run_replan_refinement(owner: str, request: dict[str, Any], budget_s: float) -> str:
@@ -150,7 +166,7 @@ def run_replan_refinement(owner: str, request: dict[str, Any], budget_s: float) 
         return ("NOTHING_TO_REFINE" if refinement is None and result.status is
                 ReplanStatus.REPLANNED else result.status.value if refinement is None
                 else refinement.status.value)
-    answer = replan_response(call.plan_id, result, call.t)
+    answer = replan_answer(call.plan_id, result, call.t)
     new = _new_version(record, call, result, repaired + 1,
-                       {**answer.stats, "refines_version": repaired})
+                       {**answer["stats"], "refines_version": repaired})
     return "STORED" if _store().compare_and_set(call.plan_id, repaired, new) else "SUPERSEDED"

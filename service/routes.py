@@ -187,20 +187,20 @@ async def _sse(events: AsyncIterator[tuple[int, dict[str, Any]] | None]) -> Asyn
 
 @router.post("/replan", response_model=ReplanResponse, responses=ERRORS)
 async def post_replan(body: ReplanRequest, state: State,
-                      owner: Owner) -> JSONResponse:
+                      owner: Owner) -> Response:
     """Re-plan a version of a plan around new obstacles; see the module docstring."""
     future = state.runner.submit_replan(owner, body.model_dump(), state.settings.replan_budget_s)
     try:
-        answer = await asyncio.wrap_future(future)
+        reply = await asyncio.wrap_future(future)
     except JobError as err:
         raise ApiError(JOB_ERRORS.get(err.code, 422), err.code, err.message, err.field) from None
-    state.metrics.replans.labels(answer["status"]).inc()
-    if answer.get("refinement_follows"):
+    state.metrics.replans.labels(reply.status).inc()
+    if reply.refinement_follows:
         # the repaired plan is answered now; its refinement becomes the next version
         await run_in_threadpool(state.runner.submit_replan_refinement, owner,
                                 body.model_dump(),
                                 max(REFINE_BUDGET_S, state.settings.replan_budget_s))
-    return JSONResponse(answer)
+    return Response(reply.body, media_type="application/json")
 
 
 @router.get("/livez")

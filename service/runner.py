@@ -77,7 +77,7 @@ class PlanRunner(Protocol):
     async def wait(self, plan_id: str, timeout_s: float) -> bool: ...
     def cancel(self, plan_id: str) -> bool: ...
     def submit_replan(self, owner: str, request: dict[str, Any],
-                      budget_s: float) -> Future[dict[str, Any]]: ...
+                      budget_s: float) -> Future[replan_jobs.ReplanReply]: ...
     def submit_replan_refinement(self, owner: str, request: dict[str, Any],
                                  budget_s: float) -> None: ...
     def close(self) -> None: ...
@@ -120,8 +120,8 @@ class Runner:
         queue = multiprocessing.get_context("spawn").Queue()
         self.events = EventHub(queue)
         self._plans = worker_pool(settings, settings.workers, queue,
-                                  settings.warm_node_counts)
-        self._replans = worker_pool(settings, 1, queue)
+                                  settings.warm_node_counts, settings.planning_nice)
+        self._replans = worker_pool(settings, settings.replan_workers, queue)
         self._jobs: dict[str, Job] = {}
         self._lock = threading.Lock()
         self.started_s = time.time()
@@ -129,7 +129,8 @@ class Runner:
     def warm(self) -> list[float]:
         """Start every worker process and wait for its warm-up; their warm-up times (s)."""
         futures = [self._plans.submit(jobs.worker_warm_s) for _ in range(self.settings.workers)]
-        futures.append(self._replans.submit(jobs.worker_warm_s))
+        futures += [self._replans.submit(jobs.worker_warm_s)
+                    for _ in range(self.settings.replan_workers)]
         return [f.result() or 0.0 for f in futures]
 
     def planning_workers(self) -> int:
@@ -196,7 +197,7 @@ class Runner:
         return True
 
     def submit_replan(self, owner: str, request: dict[str, Any],
-                      budget_s: float) -> Future[dict[str, Any]]:
+                      budget_s: float) -> Future[replan_jobs.ReplanReply]:
         """Run a re-plan in the re-planning worker: the future of its answer (which
         raises the job's :class:`rksp.service.jobs.JobError`)."""
         return self._replans.submit(replan_jobs.run_replan, owner, request, budget_s)
@@ -235,13 +236,14 @@ class Runner:
 
 
 def worker_pool(settings: Settings, size: int, events: Any = None,
-                node_counts: tuple[int, ...] = ()) -> ProcessPoolExecutor:
+                node_counts: tuple[int, ...] = (), nice: int = 0) -> ProcessPoolExecutor:
     """``size`` spawned worker processes, each opening the store and warming up
     (:func:`rksp.service.jobs.init_worker`: the model, and the whole-plan solvers of
-    ``node_counts`` intervals); ``events``: their progress queue."""
+    ``node_counts`` intervals), ``nice`` steps nicer than the server; ``events``: their
+    progress queue."""
     context = multiprocessing.get_context("spawn")
     init_args = (str(settings.data_dir), settings.redis_url, settings.session_ttl_s, events,
-                 node_counts)
+                 node_counts, nice)
     return ProcessPoolExecutor(size, mp_context=context, initializer=jobs.init_worker,
                                initargs=init_args)
 

@@ -97,15 +97,17 @@ class RQRunner:
         self._mine: set[str] = set()          # plans this replica queued, not yet told
         self._lock = threading.Lock()
         self._stop = threading.Event()
-        self._replans = worker_pool(settings, 1)
+        self._replans = worker_pool(settings, settings.replan_workers)
         self._watchdog = threading.Thread(target=self._watch, name="rksp-watchdog",
                                           daemon=True)
         self._watchdog.start()
 
     def warm(self) -> list[float]:
-        """Warm this replica's re-planning process; its warm-up time (s).  The plan
+        """Warm this replica's re-planning processes; their warm-up times (s).  The plan
         workers warm themselves (``rksp worker``)."""
-        return [self._replans.submit(jobs.worker_warm_s).result() or 0.0]
+        futures = [self._replans.submit(jobs.worker_warm_s)
+                   for _ in range(self.settings.replan_workers)]
+        return [f.result() or 0.0 for f in futures]
 
     def planning_workers(self) -> int:
         """The ``rksp worker`` processes registered on the plan queue now."""
@@ -191,7 +193,7 @@ class RQRunner:
         return True
 
     def submit_replan(self, owner: str, request: dict[str, Any],
-                      budget_s: float) -> Future[dict[str, Any]]:
+                      budget_s: float) -> Future[replan_jobs.ReplanReply]:
         """Run a re-plan in this replica's warm re-planning process."""
         return self._replans.submit(replan_jobs.run_replan, owner, request, budget_s)
 

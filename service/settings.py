@@ -11,6 +11,8 @@ variable and the reason, before anything starts.
 | ``RKSP_REDIS_URL`` | a Redis URL: sessions in Redis instead of SQLite | none |
 | ``RKSP_API_KEYS`` | comma-separated API keys; none: no keys asked for | none |
 | ``RKSP_WORKERS`` | planning worker processes of the embedded pool | 2 |
+| ``RKSP_REPLAN_WORKERS`` | re-planning processes (every API replica has its own) | 2 |
+| ``RKSP_PLANNING_NICE`` | niceness added to the planning workers (0-19) | 10 |
 | ``RKSP_QUEUE_LIMIT`` | planning jobs waiting or running before 503 | 8 |
 | ``RKSP_MAX_BUDGET_S`` | the largest ``time_budget_s`` a request gets (s) | 120 |
 | ``RKSP_MAX_BODY_BYTES`` | the largest request body (bytes) | 20,000,000 |
@@ -20,6 +22,10 @@ variable and the reason, before anything starts.
 
 A planning worker builds the whole-plan solvers of ``RKSP_WARM_NODE_COUNTS``
 (each of ``rksp.planner.npo.refine.NODE_COUNTS``, or ``none``) when it starts.
+Re-plans are answered by their own processes, and latency decides there: the
+planning workers of the embedded pool (plans, and the refinements that follow
+re-plans) run ``RKSP_PLANNING_NICE`` steps nicer, so a re-plan gets a core when
+the planners keep them all busy.
 """
 
 from __future__ import annotations
@@ -50,6 +56,8 @@ class Settings:
     redis_url: str | None = None
     api_keys: frozenset[str] = field(default_factory=frozenset)
     workers: int = 2
+    replan_workers: int = 2
+    planning_nice: int = 10
     queue_limit: int = 8
     max_budget_s: float = 120.0
     max_body_bytes: int = 20_000_000
@@ -68,6 +76,8 @@ class Settings:
             redis_url=env.get("RKSP_REDIS_URL") or None,
             api_keys=frozenset(k.strip() for k in keys.split(",") if k.strip()),
             workers=_integer(env, "RKSP_WORKERS", 2, 1, 64),
+            replan_workers=_integer(env, "RKSP_REPLAN_WORKERS", 2, 1, 64),
+            planning_nice=_integer(env, "RKSP_PLANNING_NICE", 10, 0, 19),
             queue_limit=_integer(env, "RKSP_QUEUE_LIMIT", 8, 1, 10_000),
             max_budget_s=_seconds(env, "RKSP_MAX_BUDGET_S", 120.0),
             max_body_bytes=_integer(env, "RKSP_MAX_BODY_BYTES", 20_000_000, 1_000, 10**9),

@@ -13,11 +13,11 @@ Two stores implement :class:`SessionStore`: :class:`~rksp.service.store_sqlite.S
 expires ``ttl_s`` after its last write.  :func:`open_store` picks one.
 
 Encoding (:func:`encode`, :func:`decode`): a 4-byte magic ``RKS1``, then one zlib
-stream of a 4-byte little-endian header length, a JSON header (the scalar fields,
-waypoints, stats, scenario, options, updates, and each array's shape) and the
-arrays as raw little-endian float64, each in column-major order with its bytes
-regrouped by significance (byte shuffle: the exponent bytes of a column compress
-well, the low mantissa bytes do not).  Measured: a refined plan (the demo's
+stream (level ``COMPRESSION_LEVEL``) of a 4-byte little-endian header length, a JSON
+header (the scalar fields, waypoints, stats, scenario, options, updates, and each
+array's shape) and the arrays as raw little-endian float64, each in column-major order
+with its bytes regrouped by significance (byte shuffle: the exponent bytes of a column
+compress well, the low mantissa bytes do not).  Measured: a refined plan (the demo's
 ``open-water``) takes 106 bytes a sample with ``velocity_water``, 90 without (raw
 float64: 152 and 128; its JSON samples: 535); a synthetic 20,000-sample plan with
 ``velocity_water`` encodes to 1.99 MB against 10.5 MB of JSON text (0.19), in
@@ -40,6 +40,9 @@ import numpy as np
 from rksp.planner.core.trajectory import Trajectory, json_value
 
 MAGIC = b"RKS1"
+#: zlib's fastest level: a re-plan writes a version before it answers, and level 6
+#: took 1.7x as long for 1 % less (a 4,000-sample plan: 12 ms, 375 kB)
+COMPRESSION_LEVEL = 1
 _ARRAYS = ("t", "states", "controls", "velocity_water")
 _COLUMNS = {"states": 12, "controls": 3, "velocity_water": 3}
 DEFAULT_KEEP_VERSIONS = 20
@@ -182,7 +185,7 @@ def encode(record: PlanRecord) -> bytes:
     header["arrays"] = shapes
     text = json.dumps(header, separators=(",", ":"), default=json_value).encode()
     payload = b"".join([struct.pack("<I", len(text)), text, *arrays])
-    return MAGIC + zlib.compress(payload, 6)
+    return MAGIC + zlib.compress(payload, COMPRESSION_LEVEL)
 
 
 def decode(blob: bytes) -> PlanRecord:

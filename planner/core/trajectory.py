@@ -48,20 +48,18 @@ class Trajectory:
         return float(np.linalg.norm(np.diff(self.states[:, :3], axis=0), axis=1).sum())
 
     def to_samples(self) -> list[dict[str, Any]]:
-        """The trajectory as samples of the shared format."""
-        rows = []
-        water = self.water_velocity
-        for k in range(len(self.t)):
-            s, c = self.states[k], self.controls[k]
-            rows.append({
-                "t": round(float(self.t[k]), 6),
-                "position": s[0:3].tolist(), "attitude": s[3:6].tolist(),
-                "velocity": s[6:9].tolist(), "velocity_water": water[k].tolist(),
-                "rates": s[9:12].tolist(),
-                "controls": {"rudder": float(c[0]), "elevator": float(c[1]),
-                             "thrust": float(c[2])},
-            })
-        return rows
+        """The trajectory as samples of the shared format (each block of columns
+        converted once, not per sample: this is on the re-plan's answer path)."""
+        t = np.round(self.t, 6).tolist()
+        s = self.states
+        position, attitude = s[:, 0:3].tolist(), s[:, 3:6].tolist()
+        velocity, rates = s[:, 6:9].tolist(), s[:, 9:12].tolist()
+        water, controls = self.water_velocity.tolist(), self.controls.tolist()
+        return [{"t": t[k], "position": position[k], "attitude": attitude[k],
+                 "velocity": velocity[k], "velocity_water": water[k], "rates": rates[k],
+                 "controls": {"rudder": controls[k][0], "elevator": controls[k][1],
+                              "thrust": controls[k][2]}}
+                for k in range(len(t))]
 
 
 def concatenate(pieces: list[tuple[np.ndarray, np.ndarray]], dt: float) -> Trajectory:

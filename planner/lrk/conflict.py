@@ -12,6 +12,7 @@ passes; they bias the local tree's sampling (:class:`rksp.planner.rkp.planner.RK
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -94,25 +95,51 @@ def _free(point: np.ndarray, t: float, checker: ValidityChecker,
         for ob in moving)
 
 
+@dataclass(frozen=True)
+class Detours:
+    """Free points beside a conflict: all of them (k, 3) m, probe by probe (the hints a
+    local tree samples around), and one chain (j, 3) m per side they were found on."""
+
+    points: np.ndarray
+    chains: tuple[np.ndarray, ...]
+
+
 def detour_points(plan: Trajectory, cp1: int, cp2: int, checker: ValidityChecker,
-                  moving: Sequence[MovingObstacle] = ()) -> np.ndarray:
-    """Free points beside the conflict (k, 3) m.
+                  moving: Sequence[MovingObstacle] = ()) -> Detours:
+    """Free points beside the conflict.
 
     From the plan's samples at CP1, midway and CP2, step sideways (both sides,
     horizontal and square to the plan's heading there) and vertically (up and
     down) in ``DETOUR_STEP`` m probes, up to ``DETOUR_REACH`` m; on each ray keep
     the point ``DETOUR_MARGIN`` m past the first probe clear of every obstacle
-    (moving ones predicted at that sample's time), if it is itself clear."""
+    (moving ones predicted at that sample's time), if it is itself clear.  A
+    chain holds one side's points in the plan's order (CP1 to CP2): a detour
+    that side passes them in turn; a side with no free point gives no chain."""
     offsets = np.arange(DETOUR_STEP, DETOUR_REACH + DETOUR_STEP, DETOUR_STEP)
-    found = []
+    found: list[np.ndarray] = []
+    chains: list[list[np.ndarray]] = [[], [], [], []]
     for k in sorted({cp1, (cp1 + cp2) // 2, cp2}):
         x, t = plan.states[k], float(plan.t[k])
         side = np.array([-np.sin(x[PSI]), np.cos(x[PSI]), 0.0])
-        for ray in (side, -side, np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.0, -1.0])):
+        rays = (side, -side, np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.0, -1.0]))
+        for chain, ray in zip(chains, rays, strict=True):
             for offset in offsets:
                 if _free(x[:3] + offset * ray, t, checker, moving):
                     point = x[:3] + (offset + DETOUR_MARGIN) * ray
                     if _free(point, t, checker, moving):
                         found.append(point)
+                        chain.append(point)
                     break
-    return np.array(found).reshape(-1, 3)
+    return Detours(np.array(found).reshape(-1, 3), tuple(np.array(c) for c in chains if c))
+
+
+def shortest_first(start: np.ndarray, chains: Sequence[np.ndarray], goal: np.ndarray
+                   ) -> list[np.ndarray]:
+    """The chains ordered by the length (m) of the polyline ``start``, their points,
+    ``goal``."""
+
+    def length(chain: np.ndarray) -> float:
+        points = np.vstack([start, chain, goal])
+        return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
+
+    return sorted(chains, key=length)

@@ -39,7 +39,13 @@ from rksp.planner.core.problem import Goal, PlanningProblem
 from rksp.planner.core.scenario import Obstacle
 from rksp.planner.core.trajectory import Trajectory
 from rksp.planner.core.validity import MovingObstacle, first_conflict, swept_obstacles
-from rksp.planner.lrk.conflict import LG_OFFSET, detour_points, find_conflict, local_goal
+from rksp.planner.lrk.conflict import (
+    LG_OFFSET,
+    Detours,
+    detour_points,
+    find_conflict,
+    local_goal,
+)
 from rksp.planner.lrk.section_refine import SplicedSection, prepare, refine_spliced
 from rksp.planner.lrk.sections import SectionBuilder
 from rksp.planner.lrk.update import (
@@ -75,7 +81,12 @@ class _Conflict:
     lg: int
     static: list[Obstacle]
     moving: Sequence[MovingObstacle]
-    hints: np.ndarray
+    detours: Detours
+
+    @property
+    def hints(self) -> np.ndarray:
+        """The detours' points, which bias the local trees' sampling."""
+        return self.detours.points
 
 
 class Replanner:
@@ -89,12 +100,15 @@ class Replanner:
     local_iterations : iteration cap of each local tree.
     refine : refine the new section by NPO when at least ``REFINE_MIN`` s of the
         deadline are left (the solvers are then built here, once per process).
+    detour : try the autopilot's detour beside a conflict before methods 1-2 (off: the
+        seed's methods alone).
     """
 
     def __init__(self, problem: PlanningProblem, budget: float = 1.0,
                  reaction_time: float = REACTION_TIME, local_iterations: int = 50_000,
-                 refine: bool = True) -> None:
+                 refine: bool = True, detour: bool = True) -> None:
         self.problem = problem
+        self.detour = detour
         self.budget = budget
         self.reaction_time = reaction_time
         self.refine = refine
@@ -218,6 +232,10 @@ class Replanner:
                           self._to_goal(c.plan, ls, c.static, c.moving, call.local, call,
                                         c.hints)))
         else:
+            if self.detour:
+                tried.append((ReplanMethod.AUTOPILOT_DETOUR, self._detour(c, ls, call)))
+                if isinstance(tried[-1][1], Trajectory):
+                    return tried
             tried += self._local_methods(c, c.plan, ls, call.local, call,
                                          (ReplanMethod.LOCAL_KINODYNAMIC_PLANNING,
                                           ReplanMethod.LOCAL_TREE_PATH_EXTRACTION))
@@ -231,6 +249,24 @@ class Replanner:
         return tried + self._local_methods(c, base, sls, call.deadline, call,
                                            (ReplanMethod.REACTIVE_KINODYNAMIC_PLANNING,
                                             ReplanMethod.REACTIVE_LOCAL_TREE_PATH_EXTRACTION))
+
+    def _detour(self, c: _Conflict, ls: int, call: CallRecord) -> Outcome:
+        """The autopilot flies from before CP1 along the plan, past one side's detour
+        points and back onto the plan after LG
+        (:meth:`~rksp.planner.lrk.sections.SectionBuilder.detours`), joined to the plan's
+        rest as a local tree's section is: the first that joins, or why none did."""
+        outcome: Outcome = Rejection(f"none of the {len(c.detours.chains)} detours beside"
+                                     " the conflict could be flown back onto the plan")
+        for section, start, end in self.sections.detours(c.plan, ls, c.cp1, c.detours.chains,
+                                                         c.lg, c.static, c.moving):
+            outcome = self._finish(section, float(c.plan.t[start]),
+                                   self.sections.actuators(c.plan, start), call,
+                                   lambda piece, s=start, e=end: self.sections.rejoin(
+                                       c.plan, s, piece, c.plan, e, c.static, c.moving),
+                                   c.static, c.moving)
+            if isinstance(outcome, Trajectory) or call.local.expired():
+                break
+        return outcome
 
     def _local_methods(self, c: _Conflict, base: Trajectory, ls: int, deadline: Deadline,
                        call: CallRecord, names: tuple[ReplanMethod, ReplanMethod]) -> Tried:

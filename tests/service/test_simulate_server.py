@@ -31,7 +31,7 @@ import pytest
 from rksp.mission.flight import MissionResult, fly_mission
 from rksp.planner.core.problem import PlanningProblem, build_problem
 from rksp.planner.core.trajectory import Trajectory, json_value
-from rksp.planner.lrk.update import ObstacleUpdate, ReplanResult
+from rksp.planner.lrk.update import ObstacleUpdate, ReplanMethod, ReplanResult
 from rksp.service.remote import RemotePlanner, trajectory_of
 from rksp_client import PlannerClient
 from tests.service.live import Server
@@ -122,8 +122,7 @@ def _samples(run: dict[str, Any]) -> np.ndarray:
 
 def test_simulate_writes_the_run_file_and_plot(flown: Flown) -> None:
     assert flown.stdout.startswith("REACHED: 1 re-plan calls, 1 local paths re-planned")
-    assert "unknown obstacle rock detected: REPLANNED (local_kinodynamic_planning" \
-        in flown.stdout
+    assert "unknown obstacle rock detected: REPLANNED (autopilot_detour" in flown.stdout
     run = flown.run
     assert {"status", "executed", "replans", "stats", "scenario", "plot"} <= set(run)
     assert run["status"] == "REACHED" and run["scenario"] == HIDDEN_ROCK
@@ -168,7 +167,8 @@ def test_the_remote_re_plan_figures_are_the_library_s_types(flown: Flown) -> Non
     assert stats.flyability is not None and stats.flyability.passed
     assert stats.flyability.check("pitch").passed
     assert result.tried and result.tried[0].succeeded
-    assert result.method is not None and result.method.value == "local_kinodynamic_planning"
+    assert result.method in (ReplanMethod.AUTOPILOT_DETOUR,
+                             ReplanMethod.LOCAL_KINODYNAMIC_PLANNING), result.tried
     assert json_value(stats)["section_t"] == list(stats.section_t)
 
 

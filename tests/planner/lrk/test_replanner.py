@@ -100,11 +100,27 @@ def test_moving_conflict_is_detected_in_space_time(setting: tuple) -> None:
     assert early is None
 
 
-def test_static_obstacle_on_the_path_is_avoided_by_method_1(setting: tuple) -> None:
+def test_static_obstacle_on_the_path_is_avoided_by_the_autopilot_detour(setting: tuple
+                                                                       ) -> None:
     raw, problem, traj = setting
     blocker = _sphere_on_path(traj, 250.0, 15.0, "new1")
     update = ObstacleUpdate(static=(parse_obstacle(blocker, "new1"),))
     result = Replanner(problem, budget=20.0).replan(traj, 1, 100.0, update)
+    assert result.status is ReplanStatus.REPLANNED, result.tried
+    assert result.method is ReplanMethod.AUTOPILOT_DETOUR
+    assert result.tried == (MethodAttempt(ReplanMethod.AUTOPILOT_DETOUR, True),)
+    assert result.version == 2 and result.stats.flyability.passed
+    # no tree was grown: the detour is the autopilot's flight past the free points
+    conflict = result.stats.conflict
+    assert conflict.detour_points >= 2 and conflict.ls_t < conflict.cp1_t
+    _assert_repaired(raw, traj, result.trajectory, conflict.ls_t, [blocker])
+
+
+def test_static_obstacle_on_the_path_is_avoided_by_method_1(setting: tuple) -> None:
+    raw, problem, traj = setting
+    blocker = _sphere_on_path(traj, 250.0, 15.0, "new1")
+    update = ObstacleUpdate(static=(parse_obstacle(blocker, "new1"),))
+    result = Replanner(problem, budget=20.0, detour=False).replan(traj, 1, 100.0, update)
     assert result.status is ReplanStatus.REPLANNED
     assert result.method is ReplanMethod.LOCAL_KINODYNAMIC_PLANNING
     assert result.version == 2
@@ -138,7 +154,8 @@ def _fallback_of(problem: PlanningProblem, traj: Trajectory, walls: list[dict]):
     result = Replanner(problem, budget=1.0).replan(traj, 1, 100.0, update)
     assert result.status is ReplanStatus.NO_SAFE_REPLAN, result.tried
     assert result.method is ReplanMethod.FALLBACK
-    assert [a.method for a in result.tried][:1] == [ReplanMethod.LOCAL_KINODYNAMIC_PLANNING]
+    assert [a.method for a in result.tried][:2] == [ReplanMethod.AUTOPILOT_DETOUR,
+                                                    ReplanMethod.LOCAL_KINODYNAMIC_PLANNING]
     assert not any(a.succeeded for a in result.tried)
     assert result.stats.conflict is not None and result.stats.conflict.time_to_conflict_s > 0
     figures = result.stats.fallback
@@ -211,7 +228,7 @@ def test_obstacle_near_the_goal_is_avoided_with_the_goal_as_local_goal(setting: 
     blocker = _sphere_on_path(traj, float(traj.t[-1]) - 40.0, 6.0, "late")
     update = ObstacleUpdate(static=(parse_obstacle(blocker, "late"),))
     t_now = float(traj.t[-1]) - 120.0
-    result = Replanner(problem, budget=20.0).replan(traj, 1, t_now, update)
+    result = Replanner(problem, budget=20.0, detour=False).replan(traj, 1, t_now, update)
     assert result.status is ReplanStatus.REPLANNED, result.tried
     goal = raw["goal"]
     lg = int(np.searchsorted(traj.t, result.stats.conflict.lg_t))
@@ -253,7 +270,7 @@ def test_method_2_extracts_the_branch_when_the_local_tree_is_cut_short(setting: 
     update = ObstacleUpdate(static=(parse_obstacle(blocker, "b"),))
     # six iterations (a deterministic stand-in for a spent time budget): the local tree
     # cannot reach LG, so method 1 fails and method 2 extracts its branch nearest LG
-    replanner = Replanner(problem, budget=5.0, local_iterations=6)
+    replanner = Replanner(problem, budget=5.0, local_iterations=6, detour=False)
     result = replanner.replan(traj, 1, 100.0, update)
     assert result.tried[0] == MethodAttempt(ReplanMethod.LOCAL_KINODYNAMIC_PLANNING, False,
                                             "local tree did not reach LG (APPROXIMATE)")
@@ -270,8 +287,9 @@ def test_detour_points_are_free_and_beside_the_conflict(setting: tuple) -> None:
                               problem.scenario.bounds_max)
     found = find_conflict(traj, 100.0, checker, ())
     assert found is not None
-    points = detour_points(traj, *found, checker)
-    assert len(points) >= 2
+    detours = detour_points(traj, *found, checker)
+    points = detours.points
+    assert len(points) >= 2 and len(points) == sum(len(c) for c in detours.chains)
     centre = np.asarray(blocker["center"])
     for point in points:
         assert checker.point_valid(point)
@@ -387,7 +405,7 @@ def test_a_repair_whose_join_breaks_a_flight_limit_is_not_returned(setting: tupl
     blockers = [_sphere_on_path(traj, t, 8.0, f"b{i}")
                 for i, t in enumerate((220.0, 340.0, 460.0, 580.0))]
     static = tuple(parse_obstacle(b, b["id"]) for b in blockers)
-    result = Replanner(problem, budget=20.0, refine=False).replan(
+    result = Replanner(problem, budget=20.0, refine=False, detour=False).replan(
         traj, 1, 100.0, ObstacleUpdate(static=static))
     assert result.status is ReplanStatus.REPLANNED, result.tried
     assert [entry.succeeded for entry in result.tried].count(True) == 2
