@@ -62,15 +62,18 @@ def _problem_key(record: PlanRecord, refine: bool) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def replanner_for(record: PlanRecord, problem: PlanningProblem, budget_s: float,
-                  refine: bool) -> Replanner:
-    """The warm re-planner of a session's problem (built on first use)."""
+def replanner_for(record: PlanRecord, budget_s: float, refine: bool) -> Replanner:
+    """The warm re-planner of a session's problem (the problem built and the re-planner
+    made on first use; ``JobError`` when the stored scenario is no longer a problem)."""
     key = _problem_key(record, refine)
     cached = _WORKER.replanners.get(key)
     if cached is not None:
         _WORKER.replanners.move_to_end(key)
         cached.budget = budget_s
         return cached
+    problem = problem_from(record.scenario, record.options)
+    if isinstance(problem, Rejection):
+        raise JobError("INVALID_REQUEST", problem.message, "plan_id")
     replanner = Replanner(problem, budget=budget_s, refine=refine)
     _WORKER.replanners[key] = replanner
     while len(_WORKER.replanners) > WARM_PROBLEMS:
@@ -97,14 +100,11 @@ def _replan(call: ReplanRequest, record: PlanRecord, budget_s: float,
     if len(record.t) < 2:
         raise JobError("INVALID_REQUEST", f"plan {call.plan_id!r} has no trajectory to"
                        f" re-plan ({record.status})", "plan_id")
-    problem = problem_from(record.scenario, record.options)
-    if isinstance(problem, Rejection):
-        raise JobError("INVALID_REQUEST", problem.message, "plan_id")
+    replanner = replanner_for(record, budget_s, refine)
     update = obstacle_update(call, record.updates,
-                             [ob.id for ob in problem.scenario.obstacles])
+                             [ob.id for ob in replanner.problem.scenario.obstacles])
     if isinstance(update, Rejection):
         raise JobError("INVALID_REQUEST", update.reason, update.field)
-    replanner = replanner_for(record, problem, budget_s, refine)
     measured, deadline = measured_state(call), Deadline.after(budget_s)
     if measured is None:
         return replanner.replan(record.trajectory, call.version, call.t, update, deadline)
