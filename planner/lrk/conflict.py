@@ -6,7 +6,9 @@ moving obstacle predicted at the sample's time (:mod:`rksp.planner.core.validity
 CP2 is the last invalid sample before ``CLEAR_RUN`` valid samples in a row.
 LG is the first valid sample ``LG_OFFSET`` m of arc past CP2.  Detour
 points are free points beside the conflict that a repaired path likely
-passes; they bias the local tree's sampling (:class:`rksp.planner.rkp.planner.RKPlanner`).
+passes: the autopilot's detour flies past one side's chain of them
+(:mod:`rksp.planner.lrk.detour`), and they bias the
+local trees' sampling (:class:`rksp.planner.rkp.planner.RKPlanner`).
 """
 
 from __future__ import annotations

@@ -46,6 +46,7 @@ from rksp.planner.lrk.conflict import (
     find_conflict,
     local_goal,
 )
+from rksp.planner.lrk.detour import detours
 from rksp.planner.lrk.section_refine import SplicedSection, prepare, refine_spliced
 from rksp.planner.lrk.sections import SectionBuilder
 from rksp.planner.lrk.update import (
@@ -253,12 +254,12 @@ class Replanner:
     def _detour(self, c: _Conflict, ls: int, call: CallRecord) -> Outcome:
         """The autopilot flies from before CP1 along the plan, past one side's detour
         points and back onto the plan after LG
-        (:meth:`~rksp.planner.lrk.sections.SectionBuilder.detours`), joined to the plan's
-        rest as a local tree's section is: the first that joins, or why none did."""
+        (:func:`rksp.planner.lrk.detour.detours`), joined to the plan's rest as a local
+        tree's section is: the first that joins, or why none did."""
         outcome: Outcome = Rejection(f"none of the {len(c.detours.chains)} detours beside"
                                      " the conflict could be flown back onto the plan")
-        for section, start, end in self.sections.detours(c.plan, ls, c.cp1, c.detours.chains,
-                                                         c.lg, c.static, c.moving):
+        for section, start, end in detours(self.sections, c.plan, ls, c.cp1, c.detours.chains,
+                                           c.lg, c.static, c.moving):
             outcome = self._finish(section, float(c.plan.t[start]),
                                    self.sections.actuators(c.plan, start), call,
                                    lambda piece, s=start, e=end: self.sections.rejoin(

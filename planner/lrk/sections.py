@@ -27,7 +27,7 @@ from rksp.planner.core.problem import Goal, PlanningProblem
 from rksp.planner.core.scenario import Obstacle
 from rksp.planner.core.trajectory import Trajectory
 from rksp.planner.core.validity import MovingObstacle, ValidityChecker, first_conflict
-from rksp.planner.lrk.conflict import arc_length, shortest_first
+from rksp.planner.lrk.conflict import arc_length
 from rksp.planner.lrk.fallback import safest_fallback
 from rksp.planner.lrk.joining import join_error, piece, reachable_tail, turn_away_sign
 from rksp.planner.lrk.update import FallbackFigures
@@ -46,13 +46,6 @@ APPROACH_SEARCH = 3000   # samples of the old plan searched for the approach's e
 LOCAL_GOAL_BIAS = 0.1    # local trees: share of samples at the local goal
 LOCAL_HINT_BIAS = 0.15   # local trees: share of samples near the detour points
 LOCAL_CONNECT = 120.0    # m: local trees' new vertices this near the goal steer to it
-DETOUR_STRETCH = 2.0     # a detour may take this many times the straight way back onto the plan
-DETOUR_ALONG = 45.0      # m of the plan's path from LG a detour flies along, to end on it
-DETOUR_CAPTURE = 8.0     # m, how near the plan a detour's end must come
-DETOUR_HEADING = 0.35    # rad, how near the plan's heading there
-DETOUR_SPACING = 20.0    # m between the plan's points a detour flies along before CP1
-DETOUR_LEAD = 30.0       # m before CP1 where a detour leaves the plan's path
-DETOUR_RUNUP = 100.0     # m before CP1 where a detour's section begins (LS if later)
 
 
 class SectionBuilder:
@@ -112,46 +105,6 @@ class SectionBuilder:
                                                                    float(plan.t[ls])),
                             goal=goal, sampler=sampler, motion=MotionValidator(checker, moving))
         return planner.solve(deadline)
-
-    def detours(self, plan: Trajectory, ls: int, cp1: int, chains: Sequence[np.ndarray],
-                lg: int, static: list[Obstacle], moving: Sequence[MovingObstacle]
-                ) -> Iterator[tuple[Trajectory, int, int]]:
-        """A section leaving ``plan`` ``DETOUR_RUNUP`` m before CP1 (sample ``cp1``), or at
-        LS if that is later, and back onto ``plan`` after LG (sample ``lg``), flown by the
-        autopilot (line of sight, rate- and pitch-limited, bumpless from where it
-        leaves): along the plan's path (points every ``DETOUR_SPACING`` m) until
-        ``DETOUR_LEAD`` m before CP1, past the points of one of the ``detours`` in turn,
-        the shortest detour first, then along the plan's path from LG for
-        ``DETOUR_ALONG`` m, so that it ends on the plan, heading its way.  Each flight
-        that keeps clear of ``static`` and, at each sample's time, of ``moving``, in
-        turn, with the plan samples it leaves at and ends at.  The section's times
-        start at 0, as a local tree's do."""
-        before = arc_length(plan.states[ls:cp1 + 1, :3])
-        start = ls + int(np.searchsorted(before, before[-1] - DETOUR_RUNUP))
-        run = before[start - ls:] - before[start - ls]          # m of arc from the start
-        lead = start + np.searchsorted(run, np.arange(DETOUR_SPACING, run[-1] - DETOUR_LEAD,
-                                                      DETOUR_SPACING))
-        along = arc_length(plan.states[lg:, :3])
-        marks = lg + np.searchsorted(along, np.linspace(0.0, DETOUR_ALONG, 4))
-        marks = np.minimum(marks, len(plan.t) - 1)
-        end = int(marks[-1])
-        goal = Goal(plan.states[end, :3].copy(), DETOUR_CAPTURE, float(plan.states[end, 5]),
-                    DETOUR_HEADING)
-        s0, t0 = self.root(plan, start), float(plan.t[start])
-        follower = WaypointFollower(self.los, self.checker(static), goal)
-        direct = float(np.linalg.norm(goal.position - plan.states[start, :3]))
-        steps = int(DETOUR_STRETCH * direct / (self.problem.vehicle.cruise_speed * self.sim.dt))
-        for chain in shortest_first(plan.states[start, :3], chains, goal.position):
-            points = [plan.states[lead, :3], chain, plan.states[marks[:-1], :3]]
-            flight = follower.fly(s0, np.vstack(points), steps)
-            if flight is None:
-                continue
-            t = self.sim.dt * np.arange(len(flight.states))
-            if first_conflict(t0 + t, flight.states[:, :3], moving,
-                              self.problem.scenario.clearance):
-                continue
-            controls = np.vstack([flight.controls, flight.controls[-1:]])
-            yield Trajectory(t, flight.states, controls), start, end
 
     def splice(self, plan: Trajectory, ls: int, pieces: list[Trajectory]) -> Trajectory:
         """``plan`` up to LS, then pieces that continue it, each with its own time steps

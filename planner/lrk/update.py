@@ -27,7 +27,7 @@ class ReplanMethod(StrEnum):
     """The four methods of section 3.3 of the seed, and the safe fallback manoeuvre."""
 
     #: not a method of the seed: the detour beside the conflict flown by the autopilot,
-    #: tried before the local trees (:meth:`rksp.planner.lrk.sections.SectionBuilder.detour`)
+    #: tried before the local trees (:mod:`rksp.planner.lrk.detour`)
     AUTOPILOT_DETOUR = "autopilot_detour"
     LOCAL_KINODYNAMIC_PLANNING = "local_kinodynamic_planning"
     LOCAL_TREE_PATH_EXTRACTION = "local_tree_path_extraction"

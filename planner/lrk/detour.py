@@ -1,0 +1,86 @@
+"""The autopilot's detour beside a conflict: tried before the seed's local trees.
+
+Not a method of the seed (:attr:`~rksp.planner.lrk.update.ReplanMethod.AUTOPILOT_DETOUR`).
+A lone obstacle dropped on the plan is usually passed by a short sideways jog; a
+local tree finds one by search, in tens to hundreds of edges, while the
+autopilot flies one in a single simulation.  The section leaves the plan
+``DETOUR_RUNUP`` m of path before CP1 (at LS if that is later), bumpless, and
+the rate- and pitch-limited line-of-sight autopilot flies it: along the plan's
+path (points every ``DETOUR_SPACING`` m) until ``DETOUR_LEAD`` m before CP1, past
+one side's chain of detour points (:func:`rksp.planner.lrk.conflict.detour_points`),
+then along the plan's path from LG for ``DETOUR_ALONG`` m, until it is within
+``DETOUR_CAPTURE`` m and ``DETOUR_HEADING`` rad of the plan there.  The sides are
+tried shortest first; a flight counts if it keeps clear of the static
+obstacles and, at each sample's time, of the moving ones.  Every state is
+simulated, so it is flyable by construction; the replanner joins it to the
+plan's rest as it joins a local tree's section, with the same checks.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Sequence
+
+import numpy as np
+
+from rksp.planner.core.problem import Goal
+from rksp.planner.core.scenario import Obstacle
+from rksp.planner.core.trajectory import Trajectory
+from rksp.planner.core.validity import MovingObstacle, first_conflict
+from rksp.planner.lrk.conflict import arc_length, shortest_first
+from rksp.planner.lrk.sections import SectionBuilder
+from rksp.planner.npo.follow import WaypointFollower
+
+DETOUR_RUNUP = 100.0     # m of path before CP1 where a detour's section begins (LS if later)
+DETOUR_SPACING = 20.0    # m between the plan's points a detour flies along before CP1
+DETOUR_LEAD = 30.0       # m before CP1 where a detour leaves the plan's path
+DETOUR_ALONG = 45.0      # m of the plan's path from LG a detour flies along, to end on it
+DETOUR_CAPTURE = 8.0     # m, how near the plan a detour's end must come
+DETOUR_HEADING = 0.35    # rad, how near the plan's heading there
+DETOUR_STRETCH = 2.0     # a detour may take this many times the straight way
+
+
+def _departure(plan: Trajectory, ls: int, cp1: int) -> tuple[int, np.ndarray]:
+    """Where a detour leaves ``plan`` (a sample at or after LS) and the samples of the
+    plan's path it flies along before it turns aside."""
+    before = arc_length(plan.states[ls:cp1 + 1, :3])
+    start = ls + int(np.searchsorted(before, before[-1] - DETOUR_RUNUP))
+    run = before[start - ls:] - before[start - ls]          # m of arc from the start
+    lead = start + np.searchsorted(run, np.arange(DETOUR_SPACING, run[-1] - DETOUR_LEAD,
+                                                  DETOUR_SPACING))
+    return start, lead
+
+
+def _return(plan: Trajectory, lg: int) -> np.ndarray:
+    """The samples of the plan's path from LG a detour flies along; the last is its end."""
+    along = arc_length(plan.states[lg:, :3])
+    marks = lg + np.searchsorted(along, np.linspace(0.0, DETOUR_ALONG, 4))
+    return np.minimum(marks, len(plan.t) - 1)
+
+
+def detours(builder: SectionBuilder, plan: Trajectory, ls: int, cp1: int,
+            chains: Sequence[np.ndarray], lg: int, static: list[Obstacle],
+            moving: Sequence[MovingObstacle]) -> Iterator[tuple[Trajectory, int, int]]:
+    """The detours (module docstring) that keep clear, one per side in turn, shortest
+    first: each section (its times from 0, as a local tree's), the plan sample it
+    leaves at and the one it ends at."""
+    start, lead = _departure(plan, ls, cp1)
+    marks = _return(plan, lg)
+    end = int(marks[-1])
+    goal = Goal(plan.states[end, :3].copy(), DETOUR_CAPTURE, float(plan.states[end, 5]),
+                DETOUR_HEADING)
+    s0, t0 = builder.root(plan, start), float(plan.t[start])
+    follower = WaypointFollower(builder.los, builder.checker(static), goal)
+    direct = float(np.linalg.norm(goal.position - plan.states[start, :3]))
+    steps = int(DETOUR_STRETCH * direct / (builder.problem.vehicle.cruise_speed
+                                           * builder.sim.dt))
+    clearance = builder.problem.scenario.clearance
+    for chain in shortest_first(plan.states[start, :3], chains, goal.position):
+        points = np.vstack([plan.states[lead, :3], chain, plan.states[marks[:-1], :3]])
+        flight = follower.fly(s0, points, steps)
+        if flight is None:
+            continue
+        t = builder.sim.dt * np.arange(len(flight.states))
+        if first_conflict(t0 + t, flight.states[:, :3], moving, clearance):
+            continue
+        controls = np.vstack([flight.controls, flight.controls[-1:]])
+        yield Trajectory(t, flight.states, controls), start, end
