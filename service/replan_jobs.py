@@ -27,7 +27,6 @@ import pydantic_core
 
 from rksp.planner.core.deadline import Deadline
 from rksp.planner.core.outcome import Rejection, ReplanStatus
-from rksp.planner.core.problem import PlanningProblem
 from rksp.planner.lrk.measured import replan_from_measured
 from rksp.planner.lrk.replanner import Replanner
 from rksp.planner.lrk.update import ReplanMethod, ReplanResult

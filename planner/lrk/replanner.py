@@ -258,13 +258,16 @@ class Replanner:
         tree's section is: the first that joins, or why none did."""
         outcome: Outcome = Rejection(f"none of the {len(c.detours.chains)} detours beside"
                                      " the conflict could be flown back onto the plan")
+
+        def join(start: int, end: int) -> Callable[[Trajectory], Outcome]:
+            return lambda piece: self.sections.rejoin(c.plan, start, piece, c.plan, end,
+                                                      c.static, c.moving)
+
         for section, start, end in detours(self.sections, c.plan, ls, c.cp1, c.detours.chains,
                                            c.lg, c.static, c.moving):
             outcome = self._finish(section, float(c.plan.t[start]),
                                    self.sections.actuators(c.plan, start), call,
-                                   lambda piece, s=start, e=end: self.sections.rejoin(
-                                       c.plan, s, piece, c.plan, e, c.static, c.moving),
-                                   c.static, c.moving)
+                                   join(start, end), c.static, c.moving)
             if isinstance(outcome, Trajectory) or call.local.expired():
                 break
         return outcome
