@@ -113,3 +113,11 @@ def test_no_request_is_a_server_error(case: Any, server: Server) -> None:
     # the schema's own examples (the examples phase) do not pass through case hooks
     map_case(None, case)
     case.call_and_validate(base_url=server.url, checks=[not_a_server_error])
+
+
+def test_every_operation_is_its_own_test(request: pytest.FixtureRequest) -> None:
+    """Each operation's fuzz test has its own node id (``tests/conftest.py``), so the
+    parallel runner runs every one of them."""
+    fuzzed = [item.nodeid for item in request.session.items
+              if item.name.startswith("test_no_request_is_a_server_error[")]
+    assert len(fuzzed) == len(set(fuzzed)) == 8, fuzzed
