@@ -20,9 +20,9 @@ with its bytes regrouped by significance (byte shuffle: the exponent bytes of a 
 compress well, the low mantissa bytes do not).  Measured: a refined plan (the demo's
 ``open-water``) takes 106 bytes a sample with ``velocity_water``, 90 without (raw
 float64: 152 and 128; its JSON samples: 535); a synthetic 20,000-sample plan with
-``velocity_water`` encodes to 1.99 MB against 10.5 MB of JSON text (0.19), in
-about 50 ms, and decodes in about 10 ms (``tests/service/test_store.py`` bounds
-the size).  Arrays round-trip bit-exact.
+``velocity_water`` encodes to 2.02 MB against 10.5 MB of JSON text (0.19), in
+about 110 ms, and decodes in about 13 ms on this session's 2-core machine
+(``tests/service/test_store.py`` bounds the size).  Arrays round-trip bit-exact.
 """
 
 from __future__ import annotations

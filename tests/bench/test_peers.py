@@ -6,11 +6,11 @@ import subprocess
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from bench.harness import scenarios as catalogue
-from bench.harness.judge import closed_loop_trajectory, fly_kinematic, judge
+from bench.harness.judge import closed_loop_trajectory, judge
 from bench.harness.peers import run_peer
+from tests.bench.kinematic import assert_kinematic_path_kept
 
 
 def test_closed_loop_peer_flies_our_vehicle_into_the_goal(peer_driver: Path,
@@ -33,18 +33,7 @@ def test_kinematic_peer_keeps_its_model_and_is_flown_by_our_vehicle(peer_driver:
     problem = catalogue.problem("open-water")
     result = run_peer(problem, "KPIECE1", "kinematic", 10.0, 1, tmp_path)
     assert result.solved
-    yaw, pitch = result.states[:, 3], result.states[:, 4]
-    vehicle = problem.vehicle
-    assert np.abs(pitch).max() <= vehicle.pitch_cmd_max + 1e-9
-    yaw_rate = np.abs(np.angle(np.exp(1j * np.diff(yaw)))) / result.dt
-    assert yaw_rate.max() <= vehicle.yaw_rate_max * (1 + 1e-6)
-    speed = np.linalg.norm(np.diff(result.states[:, :3], axis=0), axis=1) / result.dt
-    assert speed == pytest.approx(vehicle.cruise_speed, rel=1e-3)
-    assert problem.goal.contains(result.states[-1, :3])
-    verdict = fly_kinematic(result, problem)
-    assert verdict.trajectory is not None
-    assert problem.goal.contains(verdict.trajectory.states[-1])
-    assert verdict.verified, verdict.reason
+    assert_kinematic_path_kept(result, problem)
 
 
 def test_driver_names_a_bad_line(peer_driver: Path, tmp_path: Path) -> None:

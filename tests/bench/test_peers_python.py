@@ -11,9 +11,9 @@ import pytest
 
 from bench.harness import peers_python
 from bench.harness import scenarios as catalogue
-from bench.harness.judge import fly_kinematic
 from bench.harness.peers import PeerError, PeerResult
 from bench.harness.planners import run_ompl
+from tests.bench.kinematic import assert_kinematic_path_kept
 
 BUDGET_S = 5.0
 
@@ -26,23 +26,12 @@ def rrt() -> PeerResult:
 
 def test_python_rrt_keeps_its_model_and_is_flown_by_our_vehicle(rrt: PeerResult) -> None:
     problem = catalogue.problem("open-water")
-    vehicle = problem.vehicle
     assert rrt.solved and rrt.vertices > 1 and rrt.distance_to_goal_m == 0.0
     assert rrt.ompl_version == "2.0.1" and rrt.dt == 0.5
     assert rrt.columns == ("x", "y", "z", "yaw", "pitch") and rrt.states.shape[1] == 5
     sc = problem.scenario
     assert np.allclose(rrt.states[0], [*sc.start_position, sc.start_yaw, sc.start_pitch])
-    yaw, pitch = rrt.states[:, 3], rrt.states[:, 4]
-    assert np.abs(pitch).max() <= vehicle.pitch_cmd_max + 1e-9
-    yaw_rate = np.abs(np.angle(np.exp(1j * np.diff(yaw)))) / rrt.dt
-    assert yaw_rate.max() <= vehicle.yaw_rate_max * (1 + 1e-6)
-    speed = np.linalg.norm(np.diff(rrt.states[:, :3], axis=0), axis=1) / rrt.dt
-    assert speed == pytest.approx(vehicle.cruise_speed, rel=1e-3)
-    assert problem.goal.contains(rrt.states[-1, :3])
-    verdict = fly_kinematic(rrt, problem)
-    assert verdict.trajectory is not None
-    assert problem.goal.contains(verdict.trajectory.states[-1])
-    assert verdict.verified, verdict.reason
+    assert_kinematic_path_kept(rrt, problem)
 
 
 def test_same_seed_same_path(rrt: PeerResult) -> None:
