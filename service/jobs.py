@@ -15,6 +15,7 @@ and then, per job:
 from __future__ import annotations
 
 import dataclasses
+import gc
 import os
 import time
 from collections import OrderedDict
@@ -28,6 +29,7 @@ import numpy as np
 from rksp.dynamics.simulator import ClosedLoopSimulator
 from rksp.dynamics.tracking import warm_up_tracker
 from rksp.planner.core.deadline import Deadline
+from rksp.planner.core.flyability import warm_up_flyability
 from rksp.planner.core.outcome import Rejection
 from rksp.planner.core.problem import PlanningProblem, build_problem
 from rksp.planner.core.scenario import builtin_scenario
@@ -108,8 +110,10 @@ def _emit(plan_id: str, event: dict[str, Any]) -> None:
 
 def warm_up(node_counts: tuple[int, ...] = ()) -> float:
     """Load (compiling once per machine) the closed-loop step, its rollouts and the
-    tracker of the default vehicle, and build the whole-plan solvers (default vehicle,
-    cruise) of ``node_counts`` shooting intervals; the wall time it took (s)."""
+    tracker and the flyability check's replay of the default vehicle, and build the
+    whole-plan solvers (default vehicle, cruise) of ``node_counts`` shooting intervals;
+    then freeze what is loaded out of the garbage collector's passes (``gc.freeze``);
+    the wall time it took (s)."""
     started = time.perf_counter()
     sim = ClosedLoopSimulator()
     x0 = np.zeros(12)
@@ -120,6 +124,11 @@ def warm_up(node_counts: tuple[int, ...] = ()) -> float:
         problem = build_problem(builtin_scenario("open-water"))
         if isinstance(problem, PlanningProblem):
             warm_solvers(problem, node_counts)
+    warm_up_flyability(sim.params)
+    # what was loaded to warm up stays: out of the collector's full passes, which would
+    # otherwise walk it in the middle of a re-plan's answer (tens of ms)
+    gc.collect()
+    gc.freeze()
     return time.perf_counter() - started
 
 

@@ -51,8 +51,8 @@ import casadi as ca
 import numpy as np
 
 from rksp.dynamics.actuators import thrust_rate_max, trimmed
-from rksp.dynamics.compiled import compile_function
-from rksp.dynamics.current import CurrentField
+from rksp.dynamics.compiled import NativeFunction, compile_function, compile_native
+from rksp.dynamics.current import STILL_WATER, CurrentField
 from rksp.dynamics.integrator import rk4
 from rksp.dynamics.model import auv_ode, euler_rates
 from rksp.dynamics.parameters import VehicleParameters
@@ -194,29 +194,66 @@ def _check(name: str, unit: str, values: np.ndarray, limit: float, comparison: s
                  None if first is None else float(t[first]))
 
 
+#: steps of one compiled replay call (the last call of a trajectory is padded)
+REPLAY_CHUNK = 256
+
+
 @lru_cache(maxsize=8)
-def _replay_step(vehicle: VehicleParameters, current: CurrentField) -> ca.Function:
-    """``x_next = RK4(f, x, u, h)`` in two sub-steps in ``current``, compiled to C when
-    possible."""
+def _replay_step(vehicle: VehicleParameters, current: CurrentField
+                 ) -> tuple[ca.Function, NativeFunction | None]:
+    """``x_next = RK4(f, x, u, h)`` in two sub-steps in ``current``: compiled to C when
+    possible, and ``REPLAY_CHUNK`` of them mapped as one native call (None without a
+    C compiler)."""
     x, u, h = ca.SX.sym("x", NX), ca.SX.sym("u", NU), ca.SX.sym("h")
     step = ca.Function("flyability_replay", [x, u, h],
                        [rk4(auv_ode(vehicle, current), x, u, h, 2)])
-    return compile_function(step)[0]
+    return compile_function(step)[0], compile_native(step.map(REPLAY_CHUNK))
+
+
+def warm_up_flyability(vehicle: VehicleParameters, current: CurrentField | None = None
+                       ) -> None:
+    """Load (compiling once per machine) the replay of ``vehicle`` in ``current`` (still
+    water by default)."""
+    _replay_step(vehicle, current if current is not None else STILL_WATER)
+
+
+def _replay_native(chunk: NativeFunction, x: np.ndarray, u: np.ndarray, h: np.ndarray
+                   ) -> np.ndarray:
+    """One step of every column of ``x`` (12, n) under ``u`` (3, n) over ``h`` (n,) s, in
+    native calls of ``REPLAY_CHUNK`` columns."""
+    n = x.shape[1]
+    out = np.empty((NX, n))
+    for a in range(0, n, REPLAY_CHUNK):
+        b = min(a + REPLAY_CHUNK, n)
+        pad = REPLAY_CHUNK - (b - a)
+        xs, us, hs = x[:, a:b], u[:, a:b], h[a:b]
+        if pad:
+            xs, us, hs = (np.pad(v, [(0, 0)] * (v.ndim - 1) + [(0, pad)], mode="edge")
+                          for v in (xs, us, hs))
+        out[:, a:b] = chunk(xs, us, hs[None, :])[0][:, :b - a]
+    return out
 
 
 def _replay(vehicle: VehicleParameters, current: CurrentField,
             trajectory: Trajectory) -> np.ndarray:
     """States (N-1, 12) reached from each sample's state under its held control over
-    its step: one mapped call per ``REPLAY_STEP`` of the longest step."""
+    its step, in ``REPLAY_STEP`` pieces of the longest step: native chunks, or one
+    mapped CasADi call per piece without a C compiler."""
     dt = np.diff(trajectory.t)
     x = trajectory.states[:-1].T
     if not dt.size:
         return np.empty((0, NX))
     longest = float(np.abs(dt[np.isfinite(dt)]).max(initial=0.0))
     pieces = min(MAX_PIECES, max(1, math.ceil(longest / REPLAY_STEP - 1e-6)))
-    mapped = _replay_step(vehicle, current).map(dt.size)
+    step, chunk = _replay_step(vehicle, current)
+    u, h = trajectory.controls[:-1].T, dt / pieces
+    if chunk is not None and np.isfinite(h).all():
+        for _ in range(pieces):
+            x = _replay_native(chunk, x, u, h)
+        return x.T
+    mapped = step.map(dt.size)
     for _ in range(pieces):
-        x = np.asarray(mapped(x, trajectory.controls[:-1].T, dt[None, :] / pieces))
+        x = np.asarray(mapped(x, u, h[None, :]))
     return x.T
 
 

@@ -5,29 +5,42 @@ A lone obstacle dropped on the plan is usually passed by a short sideways jog; a
 local tree finds one by search, in tens to hundreds of edges, while the
 autopilot flies one in a single simulation.  The section leaves the plan
 ``DETOUR_RUNUP`` m of path before CP1 (at LS if that is later), bumpless, and
-the rate- and pitch-limited line-of-sight autopilot flies it: along the plan's
-path (points every ``DETOUR_SPACING`` m) until ``DETOUR_LEAD`` m before CP1, past
-one side's chain of detour points (:func:`rksp.planner.lrk.conflict.detour_points`),
-then along the plan's path from LG for ``DETOUR_ALONG`` m, until it is within
-``DETOUR_CAPTURE`` m and ``DETOUR_HEADING`` rad of the plan there.  The sides are
-tried shortest first; a flight counts if it keeps clear of the static
-obstacles and, at each sample's time, of the moving ones.  Every state is
-simulated, so it is flyable by construction; the replanner joins it to the
-plan's rest as it joins a local tree's section, with the same checks.
+the rate- and pitch-limited line-of-sight autopilot flies it through a route's
+waypoints until it is within ``DETOUR_CAPTURE`` m and ``DETOUR_HEADING`` rad of
+the plan at the route's end.  The routes, in turn (at most ``DETOUR_FLIGHTS``
+flown):
+
+- past one side's chain of detour points
+  (:func:`rksp.planner.lrk.conflict.detour_points`), sides shortest first: along
+  the plan's path (points every ``DETOUR_SPACING`` m) until ``DETOUR_LEAD`` m
+  before CP1, past the chain, then along the plan's path from LG for
+  ``DETOUR_ALONG`` m;
+- the plan's path shifted aside, shortest first (:mod:`rksp.planner.lrk.shift`):
+  where obstacles have piled up beside the plan, these follow its bends;
+- the lattice route (:mod:`rksp.planner.lrk.lattice`): through a gap.
+
+A flight counts if it keeps clear of the static obstacles and, at each
+sample's time, of the moving ones.  Every state is simulated, so it is
+flyable by construction; the replanner joins it to the plan's rest as it
+joins a local tree's section, with the same checks.
 """
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Iterator, Sequence
 
 import numpy as np
 
+from rksp.planner.core.deadline import Deadline
 from rksp.planner.core.problem import Goal
 from rksp.planner.core.scenario import Obstacle
 from rksp.planner.core.trajectory import Trajectory
 from rksp.planner.core.validity import MovingObstacle, first_conflict
 from rksp.planner.lrk.conflict import arc_length, shortest_first
+from rksp.planner.lrk.lattice import lattice_route
 from rksp.planner.lrk.sections import SectionBuilder
+from rksp.planner.lrk.shift import shifted_routes
 from rksp.planner.npo.follow import WaypointFollower
 
 DETOUR_RUNUP = 100.0     # m of path before CP1 where a detour's section begins (LS if later)
@@ -36,7 +49,8 @@ DETOUR_LEAD = 30.0       # m before CP1 where a detour leaves the plan's path
 DETOUR_ALONG = 45.0      # m of the plan's path from LG a detour flies along, to end on it
 DETOUR_CAPTURE = 8.0     # m, how near the plan a detour's end must come
 DETOUR_HEADING = 0.35    # rad, how near the plan's heading there
-DETOUR_STRETCH = 2.0     # a detour may take this many times the straight way
+DETOUR_STRETCH = 1.6     # a detour may take this many times its route's length
+DETOUR_FLIGHTS = 12      # routes flown at most in one call
 
 
 def _departure(plan: Trajectory, ls: int, cp1: int) -> tuple[int, np.ndarray]:
@@ -57,26 +71,50 @@ def _return(plan: Trajectory, lg: int) -> np.ndarray:
     return np.minimum(marks, len(plan.t) - 1)
 
 
-def detours(builder: SectionBuilder, plan: Trajectory, ls: int, cp1: int,
-            chains: Sequence[np.ndarray], lg: int, static: list[Obstacle],
-            moving: Sequence[MovingObstacle]) -> Iterator[tuple[Trajectory, int, int]]:
-    """The detours (module docstring) that keep clear, one per side in turn, shortest
-    first: each section (its times from 0, as a local tree's), the plan sample it
-    leaves at and the one it ends at."""
-    start, lead = _departure(plan, ls, cp1)
+def _routes(builder: SectionBuilder, plan: Trajectory, start: int, lead: np.ndarray,
+            cp1: int, cp2: int, chains: Sequence[np.ndarray], lg: int,
+            static: list[Obstacle]) -> Iterator[tuple[np.ndarray, int]]:
+    """Waypoints and end sample of each route a detour may fly, in turn: past each
+    side's chain of detour points, shortest first, back along the plan from LG; then the
+    shifted routes that keep clear (:func:`rksp.planner.lrk.shift.shifted_routes`),
+    shortest first; then the lattice route
+    (:func:`rksp.planner.lrk.lattice.lattice_route`)."""
     marks = _return(plan, lg)
     end = int(marks[-1])
-    goal = Goal(plan.states[end, :3].copy(), DETOUR_CAPTURE, float(plan.states[end, 5]),
-                DETOUR_HEADING)
+    for chain in shortest_first(plan.states[start, :3], chains, plan.states[end, :3]):
+        yield np.vstack([plan.states[lead, :3], chain, plan.states[marks[:-1], :3]]), end
+    vehicle, checker = builder.problem.vehicle, builder.checker(static)
+    for route in shifted_routes(plan, start, cp1, cp2, checker,
+                                vehicle.cruise_speed / vehicle.yaw_rate_max):
+        yield route.waypoints, route.end
+    lattice = lattice_route(plan, start, cp1, cp2, checker)
+    if lattice is not None:
+        yield lattice.waypoints, lattice.end
+
+
+def detours(builder: SectionBuilder, plan: Trajectory, ls: int, cp1: int, cp2: int,
+            chains: Sequence[np.ndarray], lg: int, static: list[Obstacle],
+            moving: Sequence[MovingObstacle], deadline: Deadline
+            ) -> Iterator[tuple[Trajectory, int, int]]:
+    """The detours (module docstring) that keep clear, route by route
+    (:func:`_routes`), at most ``DETOUR_FLIGHTS`` flown and none after ``deadline``:
+    each section (its times from 0, as a local tree's), the plan sample it leaves at
+    and the one it ends at."""
+    start, lead = _departure(plan, ls, cp1)
     s0, t0 = builder.root(plan, start), float(plan.t[start])
-    follower = WaypointFollower(builder.los, builder.checker(static), goal)
-    direct = float(np.linalg.norm(goal.position - plan.states[start, :3]))
-    steps = int(DETOUR_STRETCH * direct / (builder.problem.vehicle.cruise_speed
-                                           * builder.sim.dt))
+    checker = builder.checker(static)
     clearance = builder.problem.scenario.clearance
-    for chain in shortest_first(plan.states[start, :3], chains, goal.position):
-        points = np.vstack([plan.states[lead, :3], chain, plan.states[marks[:-1], :3]])
-        flight = follower.fly(s0, points, steps)
+    step_length = builder.problem.vehicle.cruise_speed * builder.sim.dt
+    routes = _routes(builder, plan, start, lead, cp1, cp2, chains, lg, static)
+    for points, end in itertools.islice(routes, DETOUR_FLIGHTS):
+        if deadline.expired():
+            return
+        goal = Goal(plan.states[end, :3].copy(), DETOUR_CAPTURE, float(plan.states[end, 5]),
+                    DETOUR_HEADING)
+        route = np.vstack([plan.states[start, :3], points, goal.position])
+        length = float(np.linalg.norm(np.diff(route, axis=0), axis=1).sum())
+        flight = WaypointFollower(builder.los, checker, goal).fly(
+            s0, points, int(DETOUR_STRETCH * length / step_length))
         if flight is None:
             continue
         t = builder.sim.dt * np.arange(len(flight.states))

@@ -256,15 +256,16 @@ class Replanner:
         points and back onto the plan after LG
         (:func:`rksp.planner.lrk.detour.detours`), joined to the plan's rest as a local
         tree's section is: the first that joins, or why none did."""
-        outcome: Outcome = Rejection(f"none of the {len(c.detours.chains)} detours beside"
-                                     " the conflict could be flown back onto the plan")
+        outcome: Outcome = Rejection("none of the detours beside the conflict could be"
+                                     " flown back onto the plan")
 
         def join(start: int, end: int) -> Callable[[Trajectory], Outcome]:
             return lambda piece: self.sections.rejoin(c.plan, start, piece, c.plan, end,
                                                       c.static, c.moving)
 
-        for section, start, end in detours(self.sections, c.plan, ls, c.cp1, c.detours.chains,
-                                           c.lg, c.static, c.moving):
+        for section, start, end in detours(self.sections, c.plan, ls, c.cp1, c.cp2,
+                                           c.detours.chains, c.lg, c.static, c.moving,
+                                           call.local):
             outcome = self._finish(section, float(c.plan.t[start]),
                                    self.sections.actuators(c.plan, start), call,
                                    join(start, end), c.static, c.moving)

@@ -1,0 +1,129 @@
+"""The detour's routes beside a conflict: shifted paths, the lattice route, the calm end."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from rksp.dynamics.state import THETA
+from rksp.planner.core.scenario import parse_obstacle
+from rksp.planner.core.trajectory import Trajectory
+from rksp.planner.core.validity import ValidityChecker
+from rksp.planner.lrk.conflict import arc_length
+from rksp.planner.lrk.lattice import lattice_route
+from rksp.planner.lrk.shift import (
+    CALM_PITCH,
+    SHIFT_MARGIN,
+    calm_end,
+    shifted_routes,
+)
+
+CLEARANCE = 2.0
+TURN_RADIUS = 29.4       # m, the default vehicle's cruise speed over its yaw-rate limit
+
+
+def _straight(length: float = 500.0, depth: float = 20.0, speed: float = 1.5) -> Trajectory:
+    """A plan along +x at ``depth``, sampled every 0.1 s."""
+    t = np.arange(0.0, length / speed, 0.1)
+    states = np.zeros((len(t), 12))
+    states[:, 0], states[:, 2], states[:, 6] = speed * t, depth, speed
+    return Trajectory(t, states, np.zeros((len(t), 3)))
+
+
+def _checker(*obstacles: dict) -> ValidityChecker:
+    parsed = [parse_obstacle(ob, ob["id"]) for ob in obstacles]
+    return ValidityChecker(parsed, CLEARANCE, np.array([0.0, -200.0, 0.0]),
+                           np.array([600.0, 200.0, 50.0]))
+
+
+def _sphere(ident: str, x: float, y: float, radius: float = 10.0) -> dict:
+    return {"id": ident, "type": "sphere", "center": [x, y, 20.0], "radius": radius}
+
+
+def _conflict(plan: Trajectory, checker: ValidityChecker) -> tuple[int, int]:
+    bad = np.nonzero([not checker.point_valid(p) for p in plan.states[:, :3]])[0]
+    return int(bad[0]), int(bad[-1])
+
+
+def _polyline(start: np.ndarray, waypoints: np.ndarray, end: np.ndarray) -> np.ndarray:
+    points = np.vstack([start, waypoints, end])
+    fine = [np.linspace(a, b, 20, endpoint=False) for a, b in itertools.pairwise(points)]
+    return np.vstack([*fine, end])
+
+
+def test_shifted_routes_pass_a_sphere_on_the_path_shortest_first() -> None:
+    plan = _straight()
+    checker = _checker(_sphere("s", 250.0, 0.0))
+    cp1, cp2 = _conflict(plan, checker)
+    start = int(np.searchsorted(plan.states[:, 0], plan.states[cp1, 0] - 100.0))
+    routes = list(shifted_routes(plan, start, cp1, cp2, checker, TURN_RADIUS))
+    assert routes, "a lone sphere in open water must leave a shifted route"
+    lengths = [r.length for r in routes]
+    assert lengths == sorted(lengths)
+    # the 10 m shift is not enough for a 10 m sphere plus clearance; the first is wider
+    assert abs(routes[0].offset) > 10.0 + CLEARANCE
+    for route in routes:
+        line = _polyline(plan.states[start, :3], route.waypoints, plan.states[route.end, :3])
+        gaps = np.linalg.norm(line - [250.0, 0.0, 20.0], axis=1) - 10.0
+        assert gaps.min() > CLEARANCE, (route.offset, route.axis)
+        assert route.end > cp2                 # it ends back on the plan, past the conflict
+        assert np.allclose(plan.states[route.end, 1:3], [0.0, 20.0])
+
+
+def test_shifted_routes_keep_the_side_that_is_free() -> None:
+    plan = _straight()
+    # a second sphere beside the first, on the +y side (the plan's right, heading +x):
+    # every horizontal route that passes on that side within reach of it is refused
+    checker = _checker(_sphere("s", 250.0, 0.0), _sphere("flank", 250.0, 24.0))
+    cp1, cp2 = _conflict(plan, checker)
+    start = int(np.searchsorted(plan.states[:, 0], plan.states[cp1, 0] - 100.0))
+    routes = list(shifted_routes(plan, start, cp1, cp2, checker, TURN_RADIUS))
+    side = [r for r in routes if r.axis == "side"]
+    assert side and all(r.offset < 0.0 or r.offset > 34.0 + CLEARANCE + SHIFT_MARGIN
+                        for r in side)
+    assert side[0].offset < 0.0
+
+
+def test_no_route_where_a_wall_spans_the_whole_width() -> None:
+    plan = _straight()
+    wall = {"id": "wall", "type": "box", "center": [250.0, 0.0, 25.0],
+            "size": [10.0, 400.0, 50.0], "yaw": 0.0}
+    checker = _checker(wall)
+    cp1, cp2 = _conflict(plan, checker)
+    start = int(np.searchsorted(plan.states[:, 0], plan.states[cp1, 0] - 100.0))
+    assert list(shifted_routes(plan, start, cp1, cp2, checker, TURN_RADIUS)) == []
+    assert lattice_route(plan, start, cp1, cp2, checker) is None
+
+
+def test_lattice_route_threads_a_gap_between_staggered_obstacles() -> None:
+    plan = _straight()
+    # a sphere on the path, one ahead on the -y side and one behind on the +y side:
+    # a route weaves between them, back on the plan's path at both ends
+    checker = _checker(_sphere("s", 250.0, 0.0), _sphere("a", 215.0, -26.0),
+                       _sphere("b", 290.0, 26.0))
+    cp1, cp2 = _conflict(plan, checker)
+    start = int(np.searchsorted(plan.states[:, 0], plan.states[cp1, 0] - 100.0))
+    route = lattice_route(plan, start, cp1, cp2, checker)
+    assert route is not None and route.axis == "lattice"
+    line = _polyline(plan.states[start, :3], route.waypoints, plan.states[route.end, :3])
+    assert all(checker.distance(p) > CLEARANCE for p in line)
+    assert route.end > cp2 and abs(route.offset) > 10.0
+    straight = plan.states[route.end, 0] - plan.states[start, 0]
+    assert route.length < 1.3 * straight
+
+
+def test_calm_end_moves_a_route_end_off_a_steep_stretch() -> None:
+    plan = _straight()
+    states = plan.states.copy()
+    steep = (states[:, 0] > 300.0) & (states[:, 0] < 340.0)
+    states[steep, THETA] = 0.2                      # climbing near the pitch limit
+    plan = Trajectory(plan.t, states, plan.controls)
+    arc = arc_length(plan.states[:, :3])
+    last = int(np.searchsorted(plan.states[:, 0], 310.0))
+    moved = calm_end(plan, 0, arc, last)
+    assert plan.states[moved, 0] == pytest.approx(340.0, abs=0.5)
+    assert abs(plan.states[moved, THETA]) < CALM_PITCH
+    calm = int(np.searchsorted(plan.states[:, 0], 200.0))
+    assert calm_end(plan, 0, arc, calm) == calm
