@@ -18,8 +18,9 @@ prints, all from this one run:
   both alike) and the overhead ratio HTTP / in-process (medians); the same at 1
   client on ``maze-like``;
 - ``/replan`` latency p50/p95/p99 to the repaired plan with 1 and 4 vehicles
-  re-planning at once (each its own open-water plan; per round a fresh sphere,
-  radius 10 m, centred on the current plan's sample 90 s ahead of the re-plan
+  re-planning at once (each its own open-water plan, seeds ``--seed`` + 0..4; per
+  round a fresh sphere, radius 10 m, centred on the current plan's sample 90 s ahead
+  of the re-plan
   time, which advances 15 s a round from t=60 s; rounds start together; before
   a round each vehicle takes up its plan's latest version, which the
   refinement of its last re-plan may have stored), with the answers that were
@@ -278,13 +279,14 @@ def _follow_latest(client: httpx.Client, url: str, vehicle: Vehicle) -> None:
 
 
 def _vehicles(url: str, n: int, seed: int, budget_s: float) -> list[Vehicle]:
-    """``n`` vehicles, each with its own open-water plan (planned concurrently)."""
-    body = _plan_body("open-water", seed, budget_s)
+    """``n`` vehicles, each with its own open-water plan (seeds ``seed``, ``seed`` + 1,
+    ...: a fleet's vehicles fly their own plans, and obstacles dropped on the same plan
+    would make one bad round count once per vehicle), planned concurrently."""
     out: list[Vehicle | None] = [None] * n
 
     def work(i: int, client: httpx.Client, barrier: threading.Barrier) -> None:
         barrier.wait()
-        _, answer, _ = _post_plan(client, url, body)
+        _, answer, _ = _post_plan(client, url, _plan_body("open-water", seed + i, budget_s))
         if answer["status"] != "EXACT":
             raise SystemExit(f"open-water plan for a vehicle: {answer['status']}")
         out[i] = Vehicle(answer["plan_id"], answer["version"], answer["trajectory"])

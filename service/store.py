@@ -12,17 +12,17 @@ Two stores implement :class:`SessionStore`: :class:`~rksp.service.store_sqlite.S
 :class:`~rksp.service.store_redis.RedisStore` (shared by replicas); in both a plan
 expires ``ttl_s`` after its last write.  :func:`open_store` picks one.
 
-Encoding (:func:`encode`, :func:`decode`): a 4-byte magic ``RKS1``, then one zlib
-stream (level ``COMPRESSION_LEVEL``) of a 4-byte little-endian header length, a JSON
-header (the scalar fields, waypoints, stats, scenario, options, updates, and each
-array's shape) and the arrays as raw little-endian float64, each in column-major order
-with its bytes regrouped by significance (byte shuffle: the exponent bytes of a column
-compress well, the low mantissa bytes do not).  Measured: a refined plan (the demo's
-``open-water``) takes 106 bytes a sample with ``velocity_water``, 90 without (raw
-float64: 152 and 128; its JSON samples: 535); a synthetic 20,000-sample plan with
-``velocity_water`` encodes to 2.02 MB against 10.5 MB of JSON text (0.19), in
-about 110 ms, and decodes in about 13 ms on this session's 2-core machine
-(``tests/service/test_store.py`` bounds the size).  Arrays round-trip bit-exact.
+Encoding (:func:`encode`, :func:`decode`): a 4-byte magic ``RKS2``, the 4-byte
+little-endian length of a zlib stream (level ``COMPRESSION_LEVEL``), the stream,
+then raw bytes.  The arrays' float64 values (each array column-major, one after the
+other) are split into byte planes by significance (byte shuffle); the stream holds a
+4-byte header length, the JSON header (the scalar fields, waypoints, stats,
+scenario, options, updates, and each array's shape) and the high planes (exponent
+and leading mantissa bytes, which compress well); the low ``RAW_PLANES`` planes
+(near-random mantissa bytes) follow uncompressed, so a re-plan's write does not
+spend its time on bytes zlib cannot shrink.  Records of the earlier ``RKS1`` layout
+(one stream of everything) are still read.  Measured: see
+``tests/service/test_store.py``, which bounds the size.  Arrays round-trip bit-exact.
 """
 
 from __future__ import annotations
@@ -39,10 +39,15 @@ import numpy as np
 
 from rksp.planner.core.trajectory import Trajectory, json_value
 
-MAGIC = b"RKS1"
+MAGIC = b"RKS2"
+MAGIC_V1 = b"RKS1"
 #: zlib's fastest level: a re-plan writes a version before it answers, and level 6
 #: took 1.7x as long for 1 % less (a 4,000-sample plan: 12 ms, 375 kB)
 COMPRESSION_LEVEL = 1
+#: the low byte planes (least significant mantissa bytes), stored as they are: zlib
+#: takes 5 of its 6 ms on them for 4 % (planes 0-4 of a refined plan compress to
+#: 0.96, 0.98, 0.96, 0.92, 0.82 of their size; planes 5-7 to 0.65, 0.31, 0.04)
+RAW_PLANES = 5
 _ARRAYS = ("t", "states", "controls", "velocity_water")
 _COLUMNS = {"states": 12, "controls": 3, "velocity_water": 3}
 DEFAULT_KEEP_VERSIONS = 20
@@ -144,17 +149,23 @@ class PlanRecord:
         return True
 
 
-def _shuffle(a: np.ndarray) -> bytes:
-    """``a``'s float64 values column-major, bytes grouped by significance."""
-    flat = np.asarray(a.ravel(order="F"), dtype="<f8")
-    return flat.view(np.uint8).reshape(-1, 8).T.tobytes()
+def _planes(arrays: list[np.ndarray]) -> np.ndarray:
+    """The arrays' float64 values, each column-major, one after the other, as 8 byte
+    planes (8, n): plane k holds byte k (little-endian) of every value."""
+    flat = np.concatenate([np.asarray(a.ravel(order="F"), dtype="<f8") for a in arrays]
+                          or [np.zeros(0)])
+    return flat.view(np.uint8).reshape(-1, 8).T
 
 
-def _unshuffle(buf: bytes, shape: tuple[int, ...]) -> np.ndarray:
-    count = int(np.prod(shape))
-    planes = np.frombuffer(buf, dtype=np.uint8).reshape(8, count)
-    flat = np.ascontiguousarray(planes.T).view("<f8").reshape(count)
-    return np.ascontiguousarray(flat.reshape(shape, order="F"), dtype=np.float64)
+def _arrays(planes: np.ndarray, shapes: list[tuple[int, ...]]) -> list[np.ndarray]:
+    flat = np.ascontiguousarray(planes.T).view("<f8").reshape(-1)
+    out, offset = [], 0
+    for shape in shapes:
+        count = int(np.prod(shape))
+        out.append(np.ascontiguousarray(flat[offset:offset + count].reshape(shape, order="F"),
+                                        dtype=np.float64))
+        offset += count
+    return out
 
 
 def encode(record: PlanRecord) -> bytes:
@@ -172,51 +183,80 @@ def encode(record: PlanRecord) -> bytes:
         About 100 bytes per trajectory sample (2 MB for 20,000 samples).
     """
     header: dict[str, Any] = {}
-    arrays: list[bytes] = []
+    arrays: list[np.ndarray] = []
     shapes: dict[str, list[int] | None] = {}
     for f in dataclasses.fields(record):
         value = getattr(record, f.name)
         if f.name in _ARRAYS:
             shapes[f.name] = None if value is None else list(value.shape)
             if value is not None:
-                arrays.append(_shuffle(value))
+                arrays.append(value)
         else:
             header[f.name] = value
     header["arrays"] = shapes
     text = json.dumps(header, separators=(",", ":"), default=json_value).encode()
-    payload = b"".join([struct.pack("<I", len(text)), text, *arrays])
-    return MAGIC + zlib.compress(payload, COMPRESSION_LEVEL)
+    planes = _planes(arrays)
+    packed = zlib.compress(b"".join([struct.pack("<I", len(text)), text,
+                                     planes[RAW_PLANES:].tobytes()]), COMPRESSION_LEVEL)
+    return b"".join([MAGIC, struct.pack("<I", len(packed)), packed,
+                     planes[:RAW_PLANES].tobytes()])
 
 
 def decode(blob: bytes) -> PlanRecord:
-    """The record :func:`encode` gave ``blob``.
+    """The record :func:`encode` gave ``blob`` (or the earlier ``RKS1`` layout gave it).
 
     Raises
     ------
     ValueError
         When ``blob`` is not an encoded record.
     """
-    if blob[:4] != MAGIC:
+    if blob[:4] not in (MAGIC, MAGIC_V1):
         raise ValueError("not an encoded plan record (bad magic)")
     try:
-        payload = zlib.decompress(blob[4:])
-        (size,) = struct.unpack_from("<I", payload)
-        header = json.loads(payload[4:4 + size])
+        if blob[:4] == MAGIC_V1:
+            return _decode_v1(blob)
+        (size,) = struct.unpack_from("<I", blob, 4)
+        payload = zlib.decompress(blob[8:8 + size])
+        low = np.frombuffer(blob, dtype=np.uint8, offset=8 + size)
+        (length,) = struct.unpack_from("<I", payload)
+        header = json.loads(payload[4:4 + length])
+        high = np.frombuffer(payload, dtype=np.uint8, offset=4 + length)
         shapes = header.pop("arrays")
-        offset = 4 + size
-        for name in _ARRAYS:
-            shape = shapes[name]
-            if shape is None:
-                header[name] = None
-                continue
-            nbytes = 8 * int(np.prod(shape))
-            if offset + nbytes > len(payload):
-                raise ValueError(f"truncated array {name}")
-            header[name] = _unshuffle(payload[offset:offset + nbytes], tuple(shape))
-            offset += nbytes
+        present = [name for name in _ARRAYS if shapes[name] is not None]
+        count = sum(int(np.prod(shapes[name])) for name in present)
+        if low.size != RAW_PLANES * count or high.size != (8 - RAW_PLANES) * count:
+            raise ValueError("truncated arrays")
+        planes = np.vstack([low.reshape(RAW_PLANES, count),
+                            high.reshape(8 - RAW_PLANES, count)])
+        values = _arrays(planes, [tuple(shapes[name]) for name in present])
+        header.update(dict.fromkeys(_ARRAYS))
+        header.update(zip(present, values, strict=True))
         return PlanRecord(**header)
     except (zlib.error, struct.error, KeyError, TypeError) as exc:
         raise ValueError(f"corrupt plan record: {exc}") from exc
+
+
+def _decode_v1(blob: bytes) -> PlanRecord:
+    """The ``RKS1`` layout: one zlib stream of the header and all byte planes, array by
+    array (what stores written before ``RKS2`` hold)."""
+    payload = zlib.decompress(blob[4:])
+    (size,) = struct.unpack_from("<I", payload)
+    header = json.loads(payload[4:4 + size])
+    shapes = header.pop("arrays")
+    offset = 4 + size
+    for name in _ARRAYS:
+        shape = shapes[name]
+        if shape is None:
+            header[name] = None
+            continue
+        count = int(np.prod(shape))
+        if offset + 8 * count > len(payload):
+            raise ValueError(f"truncated array {name}")
+        planes = np.frombuffer(payload, dtype=np.uint8, count=8 * count,
+                               offset=offset).reshape(8, count)
+        header[name] = _arrays(planes, [tuple(shape)])[0]
+        offset += 8 * count
+    return PlanRecord(**header)
 
 
 @runtime_checkable

@@ -14,7 +14,8 @@ flown):
   (:func:`rksp.planner.lrk.conflict.detour_points`), sides shortest first: along
   the plan's path (points every ``DETOUR_SPACING`` m) until ``DETOUR_LEAD`` m
   before CP1, past the chain, then along the plan's path from LG for
-  ``DETOUR_ALONG`` m;
+  ``DETOUR_ALONG`` m (first those whose line from the chain on runs into no
+  obstacle, the others after a few shifted routes);
 - the plan's path shifted aside, shortest first (:mod:`rksp.planner.lrk.shift`):
   where obstacles have piled up beside the plan, these follow its bends;
 - the lattice route (:mod:`rksp.planner.lrk.lattice`): through a gap.
@@ -36,7 +37,7 @@ from rksp.planner.core.deadline import Deadline
 from rksp.planner.core.problem import Goal
 from rksp.planner.core.scenario import Obstacle
 from rksp.planner.core.trajectory import Trajectory
-from rksp.planner.core.validity import MovingObstacle, first_conflict
+from rksp.planner.core.validity import MovingObstacle, ValidityChecker, first_conflict
 from rksp.planner.lrk.conflict import arc_length, shortest_first
 from rksp.planner.lrk.lattice import lattice_route
 from rksp.planner.lrk.sections import SectionBuilder
@@ -51,6 +52,7 @@ DETOUR_CAPTURE = 8.0     # m, how near the plan a detour's end must come
 DETOUR_HEADING = 0.35    # rad, how near the plan's heading there
 DETOUR_STRETCH = 1.6     # a detour may take this many times its route's length
 DETOUR_FLIGHTS = 12      # routes flown at most in one call
+SHIFTS_FIRST = 3         # shifted routes tried before the chains whose line meets an obstacle
 
 
 def _departure(plan: Trajectory, ls: int, cp1: int) -> tuple[int, np.ndarray]:
@@ -74,19 +76,28 @@ def _return(plan: Trajectory, lg: int) -> np.ndarray:
 def _routes(builder: SectionBuilder, plan: Trajectory, start: int, lead: np.ndarray,
             cp1: int, cp2: int, chains: Sequence[np.ndarray], lg: int,
             static: list[Obstacle]) -> Iterator[tuple[np.ndarray, int]]:
-    """Waypoints and end sample of each route a detour may fly, in turn: past each
-    side's chain of detour points, shortest first, back along the plan from LG; then the
-    shifted routes that keep clear (:func:`rksp.planner.lrk.shift.shifted_routes`),
-    shortest first; then the lattice route
+    """Waypoints and end sample of each route a detour may fly, in turn: the chain
+    routes whose line from the chain on runs into no obstacle (sides shortest first);
+    the first ``SHIFTS_FIRST`` shifted routes that keep clear
+    (:func:`rksp.planner.lrk.shift.shifted_routes`, shortest first); the other chain
+    routes (their flight cuts the line's corners, and may pass what the line meets);
+    the other shifted routes; the lattice route
     (:func:`rksp.planner.lrk.lattice.lattice_route`)."""
     marks = _return(plan, lg)
     end = int(marks[-1])
-    for chain in shortest_first(plan.states[start, :3], chains, plan.states[end, :3]):
-        yield np.vstack([plan.states[lead, :3], chain, plan.states[marks[:-1], :3]]), end
     vehicle, checker = builder.problem.vehicle, builder.checker(static)
-    for route in shifted_routes(plan, start, cp1, cp2, checker,
-                                vehicle.cruise_speed / vehicle.yaw_rate_max):
-        yield route.waypoints, route.end
+    touching = ValidityChecker(static, 0.0, checker.bounds_min, checker.bounds_max)
+    clear, blocked = [], []
+    for chain in shortest_first(plan.states[start, :3], chains, plan.states[end, :3]):
+        back = np.vstack([chain, plan.states[marks, :3]])
+        route = np.vstack([plan.states[lead, :3], chain, plan.states[marks[:-1], :3]]), end
+        (clear if touching.valid_prefix(back) == len(back) else blocked).append(route)
+    shifted = ((r.waypoints, r.end) for r in shifted_routes(
+        plan, start, cp1, cp2, checker, vehicle.cruise_speed / vehicle.yaw_rate_max))
+    yield from clear
+    yield from itertools.islice(shifted, SHIFTS_FIRST)
+    yield from blocked
+    yield from shifted
     lattice = lattice_route(plan, start, cp1, cp2, checker)
     if lattice is not None:
         yield lattice.waypoints, lattice.end

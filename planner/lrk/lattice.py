@@ -32,7 +32,6 @@ from rksp.planner.lrk.shift import (
     SHIFT_SPACING,
     SHIFT_TAIL,
     Route,
-    calm_end,
 )
 
 STATION_SPACING = 6.0    # m of path between stations
@@ -125,11 +124,6 @@ def lattice_route(plan: Trajectory, start: int, cp1: int, cp2: int,
         return None
     path = base + offsets[chosen][:, None] * normal
     every = max(1, round(SHIFT_SPACING / STATION_SPACING))
-    last = calm_end(plan, start, arc, int(index[-1]) - start)
-    on = start + np.searchsorted(arc, np.arange(stop, arc[last] - SHIFT_SPACING,
-                                                SHIFT_SPACING))
-    path = np.vstack([path, plan.states[on, :3]])
     length = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
     peak = float(offsets[chosen][np.argmax(np.abs(offsets[chosen]))])
-    return Route(np.vstack([path[every:len(base) - 1:every], plan.states[on, :3]]),
-                 start + last, length, peak, "lattice")
+    return Route(path[every:-1:every], int(index[-1]), length, peak, "lattice")

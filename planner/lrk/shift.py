@@ -12,8 +12,7 @@ its pitch limit (vertical ones).  A route counts only if its points keep up to
 ``SHIFT_MARGIN`` m more than the clearance from every known obstacle (in
 proportion to their shift: where the route is the plan's path it is as good
 as the plan) and stay in bounds, so the line-of-sight flight that cuts its
-corners keeps clear too.  A route runs on along the plan to where it pitches
-little (:func:`calm_end`), where the join back onto it is easy.
+corners keeps clear too.
 """
 
 from __future__ import annotations
@@ -24,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rksp.dynamics.state import PSI, THETA
+from rksp.dynamics.state import PSI
 from rksp.planner.core.trajectory import Trajectory
 from rksp.planner.core.validity import ValidityChecker
 from rksp.planner.lrk.conflict import arc_length
@@ -41,8 +40,6 @@ SHIFT_TAIL = 45.0        # m of unshifted path after the ramp back, before the r
 CHORD_ALLOWANCE = 0.5    # m a polyline between checked points may come nearer than they
 RAMP_MIN = 30.0          # m, shortest ramp
 PITCH_SLOPE = 0.15       # the steepest slope (rise over run) of a vertical ramp
-CALM_PITCH = 0.1         # rad: a route ends where the plan pitches less (an easy join)
-CALM_REACH = 100.0       # m of path past its nominal end a route may run on to find it
 
 
 @dataclass(frozen=True)
@@ -86,16 +83,6 @@ def _clear(checker: ValidityChecker, points: np.ndarray, factor: np.ndarray) -> 
     return all(checker.distance(points[i]) > need[i] for i in np.argsort(-factor, kind="stable"))
 
 
-def calm_end(plan: Trajectory, start: int, arc: np.ndarray, last: int) -> int:
-    """The index into ``arc`` (from sample ``start``) at or after ``last``, within
-    ``CALM_REACH`` m, where the plan first pitches less than ``CALM_PITCH``: the tracker
-    that joins a route's end onto a plan climbing or diving near its pitch limit
-    overshoots the limit; ``last`` itself when there is none."""
-    reach = int(np.searchsorted(arc, arc[last] + CALM_REACH))
-    calm = np.nonzero(np.abs(plan.states[start + last:start + reach, THETA]) < CALM_PITCH)[0]
-    return last + int(calm[0]) if len(calm) else last
-
-
 def _candidate(plan: Trajectory, start: int, arc: np.ndarray, span: tuple[float, float],
                direction: np.ndarray, offset: float, ramp: float
                ) -> tuple[np.ndarray, np.ndarray, int] | None:
@@ -107,7 +94,6 @@ def _candidate(plan: Trajectory, start: int, arc: np.ndarray, span: tuple[float,
     last = int(np.searchsorted(arc, fall[1] + SHIFT_TAIL))
     if last >= len(arc) or rise[0] < 0.0:
         return None
-    last = calm_end(plan, start, arc, last)
     factor = _profile(arc[:last + 1], rise, fall)
     path = plan.states[start:start + last + 1, :3] + offset * factor[:, None] * (
         direction[:last + 1])

@@ -6,8 +6,10 @@ from __future__ import annotations
 import dataclasses
 import json
 import multiprocessing
+import struct
 import threading
 import time
+import zlib
 from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -210,10 +212,42 @@ def test_20000_sample_plan_encodes_well_under_its_json() -> None:
     blob = encode(rec)
     json_text = len(json.dumps(json_value(rec.trajectory)))   # the shared format's samples
     raw = 8 * 20_000 * (1 + 12 + 3 + 3)
-    assert len(blob) < 0.25 * json_text       # measured: 0.19 (JSON text 10.5 MB)
-    assert len(blob) < 0.75 * raw             # measured: 0.65 of raw float64's 3.04 MB
-    assert len(blob) < 2.4e6                  # measured: 1.99 MB, 100 B a sample
+    assert len(blob) < 0.25 * json_text       # measured: 0.20 (JSON text 10.5 MB)
+    assert len(blob) < 0.75 * raw             # measured: 0.70 of raw float64's 3.04 MB
+    assert len(blob) < 2.4e6                  # measured: 2.14 MB, 107 B a sample
     assert decode(blob) == rec
+
+
+def _v1_blob(rec: PlanRecord) -> bytes:
+    """``rec`` in the earlier RKS1 layout: one zlib stream of the header and each array's
+    byte planes in turn."""
+    header: dict[str, Any] = {}
+    arrays, shapes = [], {}
+    for f in dataclasses.fields(rec):
+        value = getattr(rec, f.name)
+        if f.name in ("t", "states", "controls", "velocity_water"):
+            shapes[f.name] = None if value is None else list(value.shape)
+            if value is not None:
+                flat = np.asarray(value.ravel(order="F"), dtype="<f8")
+                arrays.append(flat.view(np.uint8).reshape(-1, 8).T.tobytes())
+        else:
+            header[f.name] = value
+    header["arrays"] = shapes
+    text = json.dumps(header, separators=(",", ":"), default=json_value).encode()
+    return b"RKS1" + zlib.compress(b"".join([struct.pack("<I", len(text)), text, *arrays]))
+
+
+@pytest.mark.parametrize("water", [True, False])
+def test_records_of_the_earlier_layout_are_still_read(water: bool) -> None:
+    rec = record(n=500, water=water)
+    assert decode(_v1_blob(rec)) == rec
+    assert encode(rec)[:4] == b"RKS2" and decode(encode(rec)) == rec
+
+
+def test_a_truncated_record_is_refused() -> None:
+    blob = encode(record(n=500))
+    with pytest.raises(ValueError, match=r"truncated|corrupt"):
+        decode(blob[:-8])
 
 
 def test_sqlite_plans_survive_close_and_reopen(tmp_path: Path) -> None:

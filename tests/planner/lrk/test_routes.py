@@ -1,24 +1,16 @@
-"""The detour's routes beside a conflict: shifted paths, the lattice route, the calm end."""
+"""The detour's routes beside a conflict: shifted paths and the lattice route."""
 
 from __future__ import annotations
 
 import itertools
 
 import numpy as np
-import pytest
 
-from rksp.dynamics.state import THETA
 from rksp.planner.core.scenario import parse_obstacle
 from rksp.planner.core.trajectory import Trajectory
 from rksp.planner.core.validity import ValidityChecker
-from rksp.planner.lrk.conflict import arc_length
 from rksp.planner.lrk.lattice import lattice_route
-from rksp.planner.lrk.shift import (
-    CALM_PITCH,
-    SHIFT_MARGIN,
-    calm_end,
-    shifted_routes,
-)
+from rksp.planner.lrk.shift import SHIFT_MARGIN, shifted_routes
 
 CLEARANCE = 2.0
 TURN_RADIUS = 29.4       # m, the default vehicle's cruise speed over its yaw-rate limit
@@ -112,18 +104,3 @@ def test_lattice_route_threads_a_gap_between_staggered_obstacles() -> None:
     assert route.end > cp2 and abs(route.offset) > 10.0
     straight = plan.states[route.end, 0] - plan.states[start, 0]
     assert route.length < 1.3 * straight
-
-
-def test_calm_end_moves_a_route_end_off_a_steep_stretch() -> None:
-    plan = _straight()
-    states = plan.states.copy()
-    steep = (states[:, 0] > 300.0) & (states[:, 0] < 340.0)
-    states[steep, THETA] = 0.2                      # climbing near the pitch limit
-    plan = Trajectory(plan.t, states, plan.controls)
-    arc = arc_length(plan.states[:, :3])
-    last = int(np.searchsorted(plan.states[:, 0], 310.0))
-    moved = calm_end(plan, 0, arc, last)
-    assert plan.states[moved, 0] == pytest.approx(340.0, abs=0.5)
-    assert abs(plan.states[moved, THETA]) < CALM_PITCH
-    calm = int(np.searchsorted(plan.states[:, 0], 200.0))
-    assert calm_end(plan, 0, arc, calm) == calm
