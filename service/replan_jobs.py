@@ -4,7 +4,10 @@
   version the request names, *without* the NPO refinement of the new section,
   from the vehicle's measured state when the request gives one; the repaired
   plan is stored as the next version by compare-and-set (of two concurrent
-  re-plans of one version exactly one wins) and answered at once.
+  re-plans of one version exactly one wins) and answered at once.  The
+  server's own refinement of the named version gives way: a re-plan of
+  version v is taken when the latest is the refinement of v (the vehicle has
+  not taken it up yet and flies v), and stored after it.
 - :func:`run_replan_refinement` (a planning worker, after the answer): the
   same re-plan with the section refined by NPO; stored as the version after
   the repaired one, if that is still the latest (a vehicle that re-planned
@@ -17,6 +20,7 @@ and options), so vehicles flying the same map share one.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import time
@@ -54,6 +58,8 @@ class ReplanReply:
     status: str
     refinement_follows: bool
     body: bytes
+    #: the version the answer names (the repaired plan's, when one was stored)
+    version: int = 0
 
 
 def _problem_key(record: PlanRecord, refine: bool) -> str:
@@ -80,16 +86,48 @@ def replanner_for(record: PlanRecord, budget_s: float, refine: bool) -> Replanne
     return replanner
 
 
-def _latest(owner: str, call: ReplanRequest) -> PlanRecord:
-    """The stored version ``call`` names, which must be the latest (``JobError`` when the
-    plan is unknown or the version stale)."""
+def _refines(record: PlanRecord, version: int) -> bool:
+    """``record`` is the server's own refinement of ``version`` (the version after it,
+    stored by :func:`run_replan_refinement`), not a re-plan anybody asked for."""
+    replan = record.stats.get("replan") if isinstance(record.stats, dict) else None
+    return (record.version == version + 1 and isinstance(replan, dict)
+            and replan.get("refines_version") == version)
+
+
+def _latest(owner: str, call: ReplanRequest) -> tuple[PlanRecord, int]:
+    """The stored version ``call`` names and the latest version: they are one, or the
+    latest is the server's refinement of the named one (a vehicle that re-plans before
+    it has taken up a refinement re-plans what it flies; the refinement gives way).
+    ``JobError`` when the plan is unknown or the version stale."""
     record = _store().get(call.plan_id)
     if record is None or record.owner != owner:
         raise JobError("NOT_FOUND", f"no plan {call.plan_id!r}", "plan_id")
-    if record.version != call.version:
+    if record.version == call.version:
+        return record, record.version
+    named = _store().get(call.plan_id, call.version) if _refines(record, call.version) \
+        else None
+    if named is None:
         raise JobError("VERSION_CONFLICT", f"version {call.version} is stale: the plan is at"
                        f" version {record.version}", "version")
-    return record
+    return named, record.version
+
+
+def _store_repaired(call: ReplanRequest, latest: int, new: PlanRecord) -> PlanRecord:
+    """Store ``new`` as the version after ``latest`` by compare-and-set, giving way to
+    no refinement that lands meanwhile (see :func:`_latest`): the record stored, or
+    ``JobError`` (``VERSION_CONFLICT``) when another re-plan won."""
+    store = _store()
+    for expected in (latest, latest + 1):
+        stored = dataclasses.replace(new, version=expected + 1)
+        if store.compare_and_set(call.plan_id, expected, stored):
+            return stored
+        if expected > latest:
+            break
+        newer = store.get(call.plan_id)
+        if newer is None or newer.version != latest + 1 or not _refines(newer, latest):
+            break
+    raise JobError("VERSION_CONFLICT", f"version {call.version} was re-planned by another"
+                   " call meanwhile", "version")
 
 
 def _replan(call: ReplanRequest, record: PlanRecord, budget_s: float,
@@ -127,31 +165,35 @@ def run_replan(owner: str, request: dict[str, Any], budget_s: float) -> ReplanRe
     """Re-plan the version ``request`` names without refining the new section (see the
     module docstring): the reply with the wire's re-plan response (the plan from the
     re-planning start on) and whether a refinement should follow; or ``JobError``
-    (``NOT_FOUND``, ``VERSION_CONFLICT``, ``INVALID_REQUEST``)."""
+    (``NOT_FOUND``, ``VERSION_CONFLICT``, ``INVALID_REQUEST``).  The answer's
+    ``stats.worker_ms`` is this process's time for the call up to the answer's
+    encoding (the stored version, LRK, the answer, the store's compare-and-set)."""
+    started = time.perf_counter()
     call = ReplanRequest.model_validate(request)
-    record = _latest(owner, call)
+    record, latest = _latest(owner, call)
     result = _replan(call, record, budget_s, refine=False)
     answer = replan_answer(call.plan_id, result, call.t)
     if result.status is not ReplanStatus.STILL_VALID:
-        new = _new_version(record, call, result, result.version, answer["stats"])
-        if not _store().compare_and_set(call.plan_id, call.version, new):
-            raise JobError("VERSION_CONFLICT", f"version {call.version} was re-planned by"
-                           " another call meanwhile", "version")
+        new = _new_version(record, call, result, latest + 1, answer["stats"])
+        answer["version"] = _store_repaired(call, latest, new).version
     follows = (result.status is ReplanStatus.REPLANNED
                and result.method is not ReplanMethod.TRACK_BACK   # no new section
                and bool(record.options.get("refine", True)))
-    body = pydantic_core.to_json({**answer, "refinement_follows": follows})
-    return ReplanReply(result.status.value, follows, body)
+    stats = {**answer["stats"], "worker_ms": round(1000.0 * (time.perf_counter() - started), 2)}
+    body = pydantic_core.to_json({**answer, "stats": stats, "refinement_follows": follows})
+    return ReplanReply(result.status.value, follows, body, int(answer["version"]))
 
 
-def run_replan_refinement(owner: str, request: dict[str, Any], budget_s: float) -> str:
+def run_replan_refinement(owner: str, request: dict[str, Any], budget_s: float,
+                          repaired: int | None = None) -> str:
     """Re-plan ``request`` again on the version it named, now with the new section refined
-    by NPO, and store that as the version after the repaired one if the repaired one is
-    still the latest; what became of it (``STORED``, ``SUPERSEDED``, or the outcome that
-    kept it from being stored)."""
+    by NPO, and store that as the version after the repaired one (``repaired``; by
+    default the one after the named version) if the repaired one is still the latest;
+    what became of it (``STORED``, ``SUPERSEDED``, or the outcome that kept it from
+    being stored)."""
     call = ReplanRequest.model_validate(request)
     record = _store().get(call.plan_id, call.version)
-    repaired = call.version + 1
+    repaired = repaired or call.version + 1
     if record is None or record.owner != owner \
             or _store().latest_version(call.plan_id) != repaired:
         return "SUPERSEDED"

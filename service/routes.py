@@ -199,7 +199,8 @@ async def post_replan(body: ReplanRequest, state: State,
         # the repaired plan is answered now; its refinement becomes the next version
         await run_in_threadpool(state.runner.submit_replan_refinement, owner,
                                 body.model_dump(),
-                                max(REFINE_BUDGET_S, state.settings.replan_budget_s))
+                                max(REFINE_BUDGET_S, state.settings.replan_budget_s),
+                                reply.version)
     return Response(reply.body, media_type="application/json")
 
 

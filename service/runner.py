@@ -79,7 +79,7 @@ class PlanRunner(Protocol):
     def submit_replan(self, owner: str, request: dict[str, Any],
                       budget_s: float) -> Future[replan_jobs.ReplanReply]: ...
     def submit_replan_refinement(self, owner: str, request: dict[str, Any],
-                                 budget_s: float) -> None: ...
+                                 budget_s: float, repaired: int) -> None: ...
     def close(self) -> None: ...
 
 
@@ -203,11 +203,11 @@ class Runner:
         return self._replans.submit(replan_jobs.run_replan, owner, request, budget_s)
 
     def submit_replan_refinement(self, owner: str, request: dict[str, Any],
-                                 budget_s: float) -> None:
-        """Refine a re-plan's new section in a planning worker, after its answer
-        (:func:`rksp.service.replan_jobs.run_replan_refinement`)."""
+                                 budget_s: float, repaired: int) -> None:
+        """Refine a re-plan's new section (stored as version ``repaired``) in a planning
+        worker, after its answer (:func:`rksp.service.replan_jobs.run_replan_refinement`)."""
         future = self._plans.submit(replan_jobs.run_replan_refinement, owner, request,
-                                    budget_s)
+                                    budget_s, repaired)
         future.add_done_callback(lambda done: log_refinement(request, done))
 
     def cancel(self, plan_id: str) -> bool:

@@ -198,11 +198,12 @@ class RQRunner:
         return self._replans.submit(replan_jobs.run_replan, owner, request, budget_s)
 
     def submit_replan_refinement(self, owner: str, request: dict[str, Any],
-                                 budget_s: float) -> None:
-        """Queue the refinement of a re-plan's new section for the workers, after its
-        answer (:func:`rksp.service.replan_jobs.run_replan_refinement`)."""
+                                 budget_s: float, repaired: int) -> None:
+        """Queue the refinement of a re-plan's new section (stored as version
+        ``repaired``) for the workers, after its answer
+        (:func:`rksp.service.replan_jobs.run_replan_refinement`)."""
         self.queue.enqueue_call("rksp.service.replan_jobs.run_replan_refinement",
-                                args=(owner, request, budget_s),
+                                args=(owner, request, budget_s, repaired),
                                 timeout=int(budget_s + JOB_MARGIN_S), result_ttl=self._ttl,
                                 failure_ttl=self._ttl, ttl=self._ttl,
                                 meta={"plan_id": request.get("plan_id"), "owner": owner,

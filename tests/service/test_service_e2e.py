@@ -81,6 +81,16 @@ def test_a_replan_around_a_dropped_sphere_gives_a_new_version_that_avoids_it(
     assert refined["stats"]["replan"]["refinement"]["status"] == "REFINED"
     positions = np.array([s["position"] for s in refined["trajectory"]])
     assert np.linalg.norm(positions - np.asarray(sphere["center"]), axis=1).min() >= 10.0
+    # a vehicle that re-plans the repaired version before taking up the refinement is
+    # answered (the server's refinement gives way); its repair is stored after it
+    k = int(np.searchsorted([s["t"] for s in section], 170.0))
+    second = {"id": "drop2", "type": "sphere", "center": section[k]["position"],
+              "radius": 8.0}
+    again = httpx.post(f"{server.url}/replan", timeout=60.0, json={
+        "plan_id": planned["plan_id"], "version": answer["version"], "t": 75.0,
+        "add": [second]})
+    assert again.status_code == 200, again.text
+    assert again.json()["version"] == refined["version"] + 1
 
 
 def _next_version(server: Server, plan_id: str, version: int) -> dict[str, Any]:
