@@ -23,6 +23,7 @@ from rksp.dynamics.parameters import VehicleParameters
 from rksp.dynamics.simulator import ClosedLoopSimulator
 from rksp.dynamics.state import PHI, PSI, THETA, Q, R, U, Z
 from rksp.planner.core.deadline import Deadline
+from rksp.planner.core import flyability
 from rksp.planner.core.flyability import FlyabilityLimits, FlyabilityReport, check_flyable
 from rksp.planner.core.problem import PlanningProblem, build_problem
 from rksp.planner.core.scenario import builtin_scenario, parse_obstacle
@@ -314,3 +315,22 @@ def test_mismatched_arrays_are_misuse(problem: PlanningProblem) -> None:
     with pytest.raises(ValueError, match="controls"):
         check_flyable(dataclasses.replace(trajectory, controls=trajectory.controls[:-1]),
                       problem)
+
+
+@pytest.mark.parametrize("stretch", [1.0, 3.0])
+def test_the_native_replay_matches_the_symbolic_step(problem: PlanningProblem,
+                                                     stretch: float) -> None:
+    # 600 samples (the last native chunk padded); stretched steps replay in pieces
+    sample = manoeuvre(problem)
+    n = min(600, len(sample.t))
+    traj = Trajectory(stretch * sample.t[:n], sample.states[:n], sample.controls[:n])
+    step, chunk = flyability._replay_step(problem.vehicle, problem.current)
+    assert chunk is not None                  # a C compiler is part of the set-up
+    native = flyability._replay(problem.vehicle, problem.current, traj)
+    dt = np.diff(traj.t)
+    pieces = math.ceil(float(dt.max()) / flyability.REPLAY_STEP - 1e-6)
+    x = traj.states[:-1].T
+    for _ in range(pieces):
+        x = np.asarray(step.map(dt.size)(x, traj.controls[:-1].T, dt[None, :] / pieces))
+    assert native.shape == (n - 1, 12)
+    assert np.array_equal(native, x.T)
