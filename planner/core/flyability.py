@@ -43,6 +43,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import operator
+from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
@@ -290,11 +291,34 @@ def _distances(checker: ValidityChecker, positions: np.ndarray, clearance: float
     return np.where(np.isnan(d), bound, d)
 
 
+#: unbounded clearance checkers kept (keyed by their obstacles' identity)
+CLEARANCE_CHECKERS = 4
+_clearance_checkers: OrderedDict[tuple[float | int, ...],
+                                 tuple[tuple[Obstacle, ...], ValidityChecker]] = OrderedDict()
+
+
+def _clearance_checker(obstacles: Sequence[Obstacle], clearance: float) -> ValidityChecker:
+    """An unbounded checker of ``obstacles`` at ``clearance`` (m); the last
+    ``CLEARANCE_CHECKERS`` are kept (a re-plan checks several trajectories against one
+    set, and the FCL tree of 10,000 obstacles takes about 40 ms to build).  Held with
+    their obstacles, so the ids in the key stay theirs."""
+    key = (float(clearance), *map(id, obstacles))
+    kept = _clearance_checkers.get(key)
+    if kept is not None:
+        _clearance_checkers.move_to_end(key)
+        return kept[1]
+    free = np.full(3, np.inf)
+    checker = ValidityChecker(obstacles, clearance, -free, free)
+    _clearance_checkers[key] = (tuple(obstacles), checker)
+    while len(_clearance_checkers) > CLEARANCE_CHECKERS:
+        _clearance_checkers.popitem(last=False)
+    return checker
+
+
 def _static(trajectory: Trajectory, obstacles: Sequence[Obstacle], clearance: float) -> Check:
     """Clearance at the samples (exact distances) and between them (swept capsules)."""
     positions = trajectory.states[:, POSITION]
-    free = np.full(3, np.inf)
-    checker = ValidityChecker(obstacles, clearance, -free, free)
+    checker = _clearance_checker(obstacles, clearance)
     check = _check("static_clearance", "m", _distances(checker, positions, clearance),
                    clearance, ">=", trajectory.t)
     prefix = checker.valid_prefix(positions)

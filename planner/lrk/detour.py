@@ -37,7 +37,7 @@ from rksp.planner.core.deadline import Deadline
 from rksp.planner.core.problem import Goal
 from rksp.planner.core.scenario import Obstacle
 from rksp.planner.core.trajectory import Trajectory
-from rksp.planner.core.validity import MovingObstacle, ValidityChecker, first_conflict
+from rksp.planner.core.validity import MovingObstacle, first_conflict
 from rksp.planner.lrk.conflict import arc_length, shortest_first
 from rksp.planner.lrk.lattice import lattice_route
 from rksp.planner.lrk.sections import SectionBuilder
@@ -86,7 +86,7 @@ def _routes(builder: SectionBuilder, plan: Trajectory, start: int, lead: np.ndar
     marks = _return(plan, lg)
     end = int(marks[-1])
     vehicle, checker = builder.problem.vehicle, builder.checker(static)
-    touching = ValidityChecker(static, 0.0, checker.bounds_min, checker.bounds_max)
+    touching = builder.checker(static, clearance=0.0)
     clear, blocked = [], []
     for chain in shortest_first(plan.states[start, :3], chains, plan.states[end, :3]):
         back = np.vstack([chain, plan.states[marks, :3]])

@@ -12,6 +12,7 @@ re-planner's next conflict check.
 from __future__ import annotations
 
 import dataclasses
+from collections import OrderedDict
 from collections.abc import Iterator, Sequence
 
 import numpy as np
@@ -46,6 +47,7 @@ APPROACH_SEARCH = 3000   # samples of the old plan searched for the approach's e
 LOCAL_GOAL_BIAS = 0.1    # local trees: share of samples at the local goal
 LOCAL_HINT_BIAS = 0.15   # local trees: share of samples near the detour points
 LOCAL_CONNECT = 120.0    # m: local trees' new vertices this near the goal steer to it
+CHECKERS = 6             # validity checkers a section builder keeps (the latest obstacle sets)
 
 
 class SectionBuilder:
@@ -59,10 +61,28 @@ class SectionBuilder:
         self.sim = ClosedLoopSimulator(problem.vehicle, current=problem.current)
         self.los = ClosedLoopSimulator(problem.vehicle, guidance="los", current=problem.current)
         warm_up_tracker(problem.vehicle, self.sim.dt, problem.current)
+        self._checkers: OrderedDict[tuple[float | int, ...],
+                                    tuple[tuple[Obstacle, ...], ValidityChecker]] = OrderedDict()
 
-    def checker(self, obstacles: Sequence[Obstacle]) -> ValidityChecker:
+    def checker(self, obstacles: Sequence[Obstacle], clearance: float | None = None
+                ) -> ValidityChecker:
+        """The validity checker of ``obstacles`` in the problem's bounds, at the problem's
+        clearance or ``clearance`` (m); the last ``CHECKERS`` are kept, keyed by the
+        obstacles' identity (a call asks for the same set many times, and building the
+        FCL tree of a harbour's 800 obstacles takes 3 ms, of 10,000 about 40 ms)."""
         sc = self.problem.scenario
-        return ValidityChecker(obstacles, sc.clearance, sc.bounds_min, sc.bounds_max)
+        margin = sc.clearance if clearance is None else float(clearance)
+        key = (margin, *map(id, obstacles))
+        kept = self._checkers.get(key)
+        if kept is not None:
+            self._checkers.move_to_end(key)
+            return kept[1]
+        checker = ValidityChecker(obstacles, margin, sc.bounds_min, sc.bounds_max)
+        # the obstacles are held with their checker, so their ids stay theirs
+        self._checkers[key] = (tuple(obstacles), checker)
+        while len(self._checkers) > CHECKERS:
+            self._checkers.popitem(last=False)
+        return checker
 
     def root(self, plan: Trajectory, index: int) -> np.ndarray:
         """The closed-loop state (19) of ``plan`` at sample ``index``: its vehicle state,

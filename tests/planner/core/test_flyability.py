@@ -22,8 +22,8 @@ import pytest
 from rksp.dynamics.parameters import VehicleParameters
 from rksp.dynamics.simulator import ClosedLoopSimulator
 from rksp.dynamics.state import PHI, PSI, THETA, Q, R, U, Z
-from rksp.planner.core.deadline import Deadline
 from rksp.planner.core import flyability
+from rksp.planner.core.deadline import Deadline
 from rksp.planner.core.flyability import FlyabilityLimits, FlyabilityReport, check_flyable
 from rksp.planner.core.problem import PlanningProblem, build_problem
 from rksp.planner.core.scenario import builtin_scenario, parse_obstacle

@@ -6,10 +6,12 @@ import itertools
 
 import numpy as np
 
-from rksp.planner.core.scenario import parse_obstacle
+from rksp.planner.core.problem import PlanningProblem, build_problem
+from rksp.planner.core.scenario import builtin_scenario, parse_obstacle
 from rksp.planner.core.trajectory import Trajectory
 from rksp.planner.core.validity import ValidityChecker
 from rksp.planner.lrk.lattice import lattice_route
+from rksp.planner.lrk.sections import CHECKERS, SectionBuilder
 from rksp.planner.lrk.shift import SHIFT_MARGIN, shifted_routes
 
 CLEARANCE = 2.0
@@ -104,3 +106,20 @@ def test_lattice_route_threads_a_gap_between_staggered_obstacles() -> None:
     assert route.end > cp2 and abs(route.offset) > 10.0
     straight = plan.states[route.end, 0] - plan.states[start, 0]
     assert route.length < 1.3 * straight
+
+
+def test_a_section_builder_keeps_the_checkers_of_the_latest_obstacle_sets() -> None:
+    problem = build_problem(builtin_scenario("open-water"))
+    assert isinstance(problem, PlanningProblem)
+    builder = SectionBuilder(problem)
+    static = list(problem.scenario.obstacles)
+    first = builder.checker(static)
+    assert builder.checker(list(static)) is first             # the same obstacles
+    assert builder.checker(static, clearance=0.0) is not first
+    assert builder.checker(static, clearance=0.0).clearance == 0.0
+    grown = [*static, parse_obstacle(_sphere("new", 100.0, 100.0), "new")]
+    other = builder.checker(grown)
+    assert other is not first and len(other.obstacles) == len(static) + 1
+    for k in range(CHECKERS + 1):                              # the oldest are let go
+        builder.checker([*static, parse_obstacle(_sphere(f"n{k}", 50.0, 50.0), f"n{k}")])
+    assert builder.checker(static) is not first
