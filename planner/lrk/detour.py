@@ -87,7 +87,8 @@ def _routes(builder: SectionBuilder, plan: Trajectory, start: int, lead: np.ndar
     end = int(marks[-1])
     vehicle, checker = builder.problem.vehicle, builder.checker(static)
     touching = builder.checker(static, clearance=0.0)
-    clear, blocked = [], []
+    clear: list[tuple[np.ndarray, int]] = []
+    blocked: list[tuple[np.ndarray, int]] = []
     for chain in shortest_first(plan.states[start, :3], chains, plan.states[end, :3]):
         back = np.vstack([chain, plan.states[marks, :3]])
         route = np.vstack([plan.states[lead, :3], chain, plan.states[marks[:-1], :3]]), end
