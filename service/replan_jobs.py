@@ -14,8 +14,9 @@
   again meanwhile keeps its newer plan).
 
 Each process keeps the re-planners of its recent problems warm (their
-section builders and solvers are built once), keyed by the problem (scenario
-and options), so vehicles flying the same map share one.
+section builders and solvers are built once), keyed by the problem (the
+scenario and the options that shape it, ``PROBLEM_OPTIONS``), so vehicles
+flying the same map share one whatever their plans' seeds and budgets.
 """
 
 from __future__ import annotations
@@ -62,8 +63,14 @@ class ReplanReply:
     version: int = 0
 
 
+#: the plan options that shape the problem a re-planner solves (RKP's seed, the budget, the
+#: wait and whether the plan was refined do not: LRK's trees have a seed of their own)
+PROBLEM_OPTIONS = ("objective", "speed", "arrive_by_s")
+
+
 def _problem_key(record: PlanRecord, refine: bool) -> str:
-    text = json.dumps([record.scenario, record.options, refine], sort_keys=True)
+    shaping = {name: record.options.get(name) for name in PROBLEM_OPTIONS}
+    text = json.dumps([record.scenario, shaping, refine], sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()
 
 

@@ -8,9 +8,10 @@ from pathlib import Path
 
 import pytest
 
+from rksp.planner.core.scenario import builtin_scenario
 from rksp.service import jobs
 from rksp.service.jobs import JobError
-from rksp.service.replan_jobs import _latest, _store_repaired
+from rksp.service.replan_jobs import _latest, _store_repaired, replanner_for
 from rksp.service.store import PlanRecord
 from rksp.service.store_sqlite import SQLiteStore
 from rksp_client.types import ReplanRequest
@@ -74,3 +75,15 @@ def test_of_two_re_plans_of_one_version_the_second_loses(store: SQLiteStore) -> 
     with pytest.raises(JobError) as err:
         _store_repaired(_call(1), 1, record(version=2))
     assert err.value.code == "VERSION_CONFLICT"
+
+
+def test_plans_of_one_map_share_a_warm_re_planner_whatever_their_seeds() -> None:
+    base = dataclasses.replace(record(), scenario=builtin_scenario("open-water"),
+                               options={"seed": 1, "time_budget_s": 30.0, "refine": True})
+    other = dataclasses.replace(base, options={"seed": 7, "time_budget_s": 5.0,
+                                               "refine": False, "wait_s": 0.0})
+    slower = dataclasses.replace(base, options={**base.options, "speed": 1.0})
+    shared = replanner_for(base, 2.0, refine=False)
+    assert replanner_for(other, 2.0, refine=False) is shared
+    assert replanner_for(slower, 2.0, refine=False) is not shared     # another problem
+    assert replanner_for(base, 2.0, refine=True) is not shared        # refines its sections
