@@ -124,15 +124,14 @@ def _store_repaired(call: ReplanRequest, latest: int, new: PlanRecord) -> PlanRe
     no refinement that lands meanwhile (see :func:`_latest`): the record stored, or
     ``JobError`` (``VERSION_CONFLICT``) when another re-plan won."""
     store = _store()
-    for expected in (latest, latest + 1):
-        stored = dataclasses.replace(new, version=expected + 1)
-        if store.compare_and_set(call.plan_id, expected, stored):
+    stored = dataclasses.replace(new, version=latest + 1)
+    if store.compare_and_set(call.plan_id, latest, stored):
+        return stored
+    newer = store.get(call.plan_id)
+    if newer is not None and _refines(newer, latest):
+        stored = dataclasses.replace(new, version=latest + 2)
+        if store.compare_and_set(call.plan_id, latest + 1, stored):
             return stored
-        if expected > latest:
-            break
-        newer = store.get(call.plan_id)
-        if newer is None or newer.version != latest + 1 or not _refines(newer, latest):
-            break
     raise JobError("VERSION_CONFLICT", f"version {call.version} was re-planned by another"
                    " call meanwhile", "version")
 

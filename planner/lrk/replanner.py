@@ -252,10 +252,10 @@ class Replanner:
                                             ReplanMethod.REACTIVE_LOCAL_TREE_PATH_EXTRACTION))
 
     def _detour(self, c: _Conflict, ls: int, call: CallRecord) -> Outcome:
-        """The autopilot flies from before CP1 along the plan, past one side's detour
-        points and back onto the plan after LG
-        (:func:`rksp.planner.lrk.detour.detours`), joined to the plan's rest as a local
-        tree's section is: the first that joins, or why none did."""
+        """The autopilot flies from before CP1 a route beside the conflict and back onto
+        the plan (:func:`rksp.planner.lrk.detour.detours`: past a side's chain, along a
+        shifted copy of the plan's path, or the lattice route), joined to the plan's
+        rest as a local tree's section is: the first that joins, or why none did."""
         outcome: Outcome = Rejection("none of the detours beside the conflict could be"
                                      " flown back onto the plan")
 

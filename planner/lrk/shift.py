@@ -8,11 +8,10 @@ eases back onto the path.  The shape follows the plan's own bends (earlier
 detours included), as a Frenet-frame lattice of lateral offsets does, so a
 vehicle passing a chain of obstacles keeps the side it has.  Each ramp is a
 half cosine long enough for the vehicle's turn radius (horizontal shifts) or
-its pitch limit (vertical ones).  A route counts only if its points keep up to
-``SHIFT_MARGIN`` m more than the clearance from every known obstacle (in
-proportion to their shift: where the route is the plan's path it is as good
-as the plan) and stay in bounds, so the line-of-sight flight that cuts its
-corners keeps clear too.
+its pitch limit (vertical ones).  A route counts only if its points keep
+``CHORD_ALLOWANCE`` m more than the clearance from every known obstacle, and up
+to ``SHIFT_MARGIN`` m more again in proportion to their shift, and stay in
+bounds, so the line-of-sight flight that cuts its corners keeps clear too.
 """
 
 from __future__ import annotations
@@ -44,8 +43,9 @@ PITCH_SLOPE = 0.15       # the steepest slope (rise over run) of a vertical ramp
 
 @dataclass(frozen=True)
 class Route:
-    """A shifted route: its waypoints (k, 3) m after the first one, the plan sample it
-    ends on, its length (m) and the shift (m; ``axis`` "side" or "depth")."""
+    """A detour's route: its waypoints (k, 3) m after the first one, the plan sample it
+    ends on, its length (m) and its (largest) shift (m) along ``axis``: "side" or
+    "depth" for a shifted route, "lattice" for the lattice route."""
 
     waypoints: np.ndarray
     end: int
@@ -74,9 +74,10 @@ def _profile(s: np.ndarray, rise: tuple[float, float], fall: tuple[float, float]
 
 def _clear(checker: ValidityChecker, points: np.ndarray, factor: np.ndarray) -> bool:
     """The points are in bounds and farther from every obstacle than the clearance plus
-    ``SHIFT_MARGIN`` times their shift factor (a route is as good as the plan where it
-    is the plan's path) plus ``CHORD_ALLOWANCE``; the most shifted points are asked
-    first (beside the conflict, where a route fails if it does)."""
+    ``CHORD_ALLOWANCE`` plus ``SHIFT_MARGIN`` times their shift factor; the most shifted
+    points are asked first (beside the conflict, where a route fails if it does).  The
+    allowance holds on the unshifted parts too: without it there, ``bench.detour`` gave
+    63 detours of 70 and p95 0.81 s instead of 67 and 67 ms (two runs each)."""
     if not checker.in_bounds(points).all():
         return False
     need = checker.clearance + SHIFT_MARGIN * factor + CHORD_ALLOWANCE
