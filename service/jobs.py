@@ -35,6 +35,7 @@ from rksp.planner.core.problem import PlanningProblem, build_problem
 from rksp.planner.core.scenario import builtin_scenario
 from rksp.planner.core.trajectory import json_value
 from rksp.planner.lrk.replanner import Replanner
+from rksp.planner.lrk.section_refine import prepare as prepare_sections
 from rksp.planner.npo.refine import warm_solvers
 from rksp.planner.pipeline import PlanResult, plan
 from rksp.planner.rkp.planner import RKPProgress, RKPSettings
@@ -111,7 +112,8 @@ def _emit(plan_id: str, event: dict[str, Any]) -> None:
 def warm_up(node_counts: tuple[int, ...] = ()) -> float:
     """Load (compiling once per machine) the closed-loop step, its rollouts and the
     tracker and the flyability check's replay of the default vehicle, and build the
-    whole-plan solvers (default vehicle, cruise) of ``node_counts`` shooting intervals;
+    whole-plan solvers (default vehicle, cruise) of ``node_counts`` shooting intervals
+    and, with them, the solvers of the re-plans' sections (a planning worker's);
     then freeze what is loaded out of the garbage collector's passes (``gc.freeze``);
     the wall time it took (s)."""
     started = time.perf_counter()
@@ -124,6 +126,9 @@ def warm_up(node_counts: tuple[int, ...] = ()) -> float:
         problem = build_problem(builtin_scenario("open-water"))
         if isinstance(problem, PlanningProblem):
             warm_solvers(problem, node_counts)
+            # the sections' solvers, which a re-plan's refinement runs in this process:
+            # built at its first refinement, they took ~3 s of a core while re-plans ran
+            prepare_sections(problem)
     warm_up_flyability(sim.params)
     # what was loaded to warm up stays: out of the collector's full passes, which would
     # otherwise walk it in the middle of a re-plan's answer (tens of ms)

@@ -28,8 +28,6 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-import pydantic_core
-
 from rksp.planner.core.deadline import Deadline
 from rksp.planner.core.outcome import Rejection, ReplanStatus
 from rksp.planner.lrk.measured import replan_from_measured
@@ -43,6 +41,7 @@ from rksp.service.convert import (
 )
 from rksp.service.jobs import _WORKER, JobError, _store, problem_from
 from rksp.service.store import PlanRecord
+from rksp.service.wire_json import encode
 from rksp_client.types import ReplanRequest
 
 #: re-planners a worker keeps warm, most recently used first
@@ -186,7 +185,7 @@ def run_replan(owner: str, request: dict[str, Any], budget_s: float) -> ReplanRe
                and result.method is not ReplanMethod.TRACK_BACK   # no new section
                and bool(record.options.get("refine", True)))
     stats = {**answer["stats"], "worker_ms": round(1000.0 * (time.perf_counter() - started), 2)}
-    body = pydantic_core.to_json({**answer, "stats": stats, "refinement_follows": follows})
+    body = encode({**answer, "stats": stats, "refinement_follows": follows})
     return ReplanReply(result.status.value, follows, body, int(answer["version"]))
 
 

@@ -30,6 +30,7 @@ from rksp.service.errors import ApiError
 from rksp.service.jobs import JobError, cancelled_record
 from rksp.service.runner import JobView, QueueFullError
 from rksp.service.store import PlanRecord
+from rksp.service.wire_json import encode
 from rksp_client.types import (
     ErrorBody,
     Plan,
@@ -55,6 +56,15 @@ def plan_body(record: PlanRecord) -> dict[str, Any]:
             "stats": record.stats}
 
 
+async def _plan_response(record: PlanRecord, plan_state: str) -> Response:
+    """A stored version as the response of a :class:`Plan`, its thousands of samples
+    converted and encoded in a thread, not on the event loop (which other requests,
+    re-plans among them, wait for meanwhile)."""
+    body = await run_in_threadpool(lambda: encode(plan_body(record)))
+    return Response(body, media_type="application/json",
+                    headers={"X-Plan-State": plan_state})
+
+
 async def _record(state: ServiceState, plan_id: str, owner: str,
                   version: int | None = None) -> PlanRecord | None:
     record = await run_in_threadpool(state.store.get, plan_id, version)
@@ -75,7 +85,7 @@ def _accepted(plan_id: str, status: str, retry_after: int) -> JSONResponse:
 @router.post("/plan", response_model=Plan, status_code=200, responses={
     202: {"model": PlanAccepted}, **ERRORS})
 async def post_plan(body: PlanRequest, state: State,
-                    owner: Owner) -> JSONResponse:
+                    owner: Owner) -> Response:
     """Plan a scenario (the shared format plus ``options``); see the module docstring."""
     plan_id = uuid.uuid4().hex
     options = body.options.model_dump()
@@ -94,7 +104,7 @@ async def post_plan(body: PlanRequest, state: State,
         failure = view.failure if view is not None else None
         raise ApiError(500, "INTERNAL", f"the planning job of {plan_id!r} ended without"
                        f" storing a plan: {failure or 'no reason known'}", "plan_id")
-    return JSONResponse(plan_body(record), headers={"X-Plan-State": "done"})
+    return await _plan_response(record, "done")
 
 
 async def _owned_view(state: ServiceState, plan_id: str, owner: str) -> JobView | None:
@@ -106,7 +116,7 @@ async def _owned_view(state: ServiceState, plan_id: str, owner: str) -> JobView 
     202: {"model": PlanAccepted}, **ERRORS})
 async def get_plan(plan_id: str, state: State, owner: Owner,
                    version: Annotated[int | None, Query(ge=1, le=2**63 - 1)] = None
-                   ) -> JSONResponse:
+                   ) -> Response:
     """A version of a plan (default the latest)."""
     record = await _record(state, plan_id, owner, version)
     view = await _owned_view(state, plan_id, owner)
@@ -119,8 +129,7 @@ async def get_plan(plan_id: str, state: State, owner: Owner,
                            f" stored no plan: {view.failure}", "plan_id")
         what = f"version {version} of plan" if version is not None else "plan"
         raise ApiError(404, "NOT_FOUND", f"no {what} {plan_id!r}", "plan_id")
-    return JSONResponse(plan_body(record),
-                        headers={"X-Plan-State": "running" if running else "done"})
+    return await _plan_response(record, "running" if running else "done")
 
 
 @router.delete("/plans/{plan_id}", status_code=202, responses=ERRORS)

@@ -9,6 +9,7 @@ import pytest
 
 from rksp.planner.core.problem import PlanningProblem, build_problem
 from rksp.planner.core.scenario import builtin_scenario
+from rksp.planner.lrk.section_refine import SECTION_NODES
 from rksp.planner.npo.ocp import ocp_for
 from rksp.planner.npo.refine import node_count, ocp_shape
 from rksp.service.jobs import warm_up
@@ -58,3 +59,14 @@ def test_a_worker_warms_the_whole_plan_solvers_of_its_node_counts() -> None:
     hits = ocp_for.cache_info().hits
     ocp_for(ocp_shape(problem, n))            # what refining such a plan asks for
     assert ocp_for.cache_info().hits == hits + 1
+
+
+def test_a_planning_worker_warms_the_solvers_of_the_replans_sections() -> None:
+    problem = build_problem(builtin_scenario("open-water"))
+    assert isinstance(problem, PlanningProblem)
+    ocp_for.cache_clear()                     # what other tests built does not count
+    warm_up((node_count(330.0),))
+    hits = ocp_for.cache_info().hits
+    for n in SECTION_NODES:                   # what refining a re-plan's section asks for
+        ocp_for(ocp_shape(problem, n))
+    assert ocp_for.cache_info().hits == hits + len(SECTION_NODES)
