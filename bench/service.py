@@ -23,7 +23,9 @@ prints, all from this one run:
   of the re-plan
   time, which advances 15 s a round from t=60 s; rounds start together; before
   a round each vehicle takes up its plan's latest version, which the
-  refinement of its last re-plan may have stored), with the answers that were
+  refinement of its last re-plan may have stored; each reads its answer once every
+  vehicle's call of the round is answered: on this one machine a client's decoding
+  would take CPU from the calls still in the server), with the answers that were
   not ``REPLANNED`` counted.
 
 Goals (issue 12): HTTP overhead < 5 % of the /plan time on maze-like;
@@ -249,6 +251,10 @@ def _replans(url: str, vehicles: list[Vehicle], rounds: int, tag: str
             started = time.perf_counter()
             response = client.post(f"{url}/replan", json=body)
             latency = time.perf_counter() - started
+            # the answer is read once every vehicle of the round has its own: the vehicles
+            # share this machine's two cores with the server, and decoding 1.5 MB of JSON
+            # (~15 ms) would otherwise take CPU from the calls still in the server
+            step.wait()
             if response.status_code != 200:
                 with lock:
                     calls.count(f"HTTP {response.status_code}")

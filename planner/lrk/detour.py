@@ -16,9 +16,12 @@ flown):
   before CP1, past the chain, then along the plan's path from LG for
   ``DETOUR_ALONG`` m (first those whose line from the chain on runs into no
   obstacle, the others after a few shifted routes);
-- the plan's path shifted aside, shortest first (:mod:`rksp.planner.lrk.shift`):
-  where obstacles have piled up beside the plan, these follow its bends;
-- the lattice route (:mod:`rksp.planner.lrk.lattice`): through a gap.
+- the plan's path shifted aside, up or down, shortest first
+  (:mod:`rksp.planner.lrk.shift`): where obstacles have piled up beside the
+  plan, these follow its bends;
+- the lattice routes (:mod:`rksp.planner.lrk.lattice`): beside the conflict,
+  through a gap; then under or over it, leaving the plan at LS (a descent
+  within the pitch limit needs the path's length).
 
 A flight counts if it keeps clear of the static obstacles and, at each
 sample's time, of the moving ones.  Every state is simulated, so it is
@@ -39,7 +42,7 @@ from rksp.planner.core.scenario import Obstacle
 from rksp.planner.core.trajectory import Trajectory
 from rksp.planner.core.validity import MovingObstacle, first_conflict
 from rksp.planner.lrk.conflict import arc_length, shortest_first
-from rksp.planner.lrk.lattice import lattice_route
+from rksp.planner.lrk.lattice import DEPTH, SIDE, lattice_route
 from rksp.planner.lrk.sections import SectionBuilder
 from rksp.planner.lrk.shift import shifted_routes
 from rksp.planner.npo.follow import WaypointFollower
@@ -73,35 +76,38 @@ def _return(plan: Trajectory, lg: int) -> np.ndarray:
     return np.minimum(marks, len(plan.t) - 1)
 
 
-def _routes(builder: SectionBuilder, plan: Trajectory, start: int, lead: np.ndarray,
+def _routes(builder: SectionBuilder, plan: Trajectory, ls: int, start: int, lead: np.ndarray,
             cp1: int, cp2: int, chains: Sequence[np.ndarray], lg: int,
-            static: list[Obstacle]) -> Iterator[tuple[np.ndarray, int]]:
-    """Waypoints and end sample of each route a detour may fly, in turn: the chain
-    routes whose line from the chain on runs into no obstacle (sides shortest first);
-    the first ``SHIFTS_FIRST`` shifted routes that keep clear
-    (:func:`rksp.planner.lrk.shift.shifted_routes`, shortest first); the other chain
-    routes (their flight cuts the line's corners, and may pass what the line meets);
-    the other shifted routes; the lattice route
-    (:func:`rksp.planner.lrk.lattice.lattice_route`)."""
+            static: list[Obstacle]) -> Iterator[tuple[np.ndarray, int, int]]:
+    """Waypoints, first and end sample of each route a detour may fly, in turn: the
+    chain routes whose line from the chain on runs into no obstacle (sides shortest
+    first); the first ``SHIFTS_FIRST`` shifted routes that keep clear
+    (:func:`rksp.planner.lrk.shift.shifted_routes`, shortest first, leaving the plan
+    as early as LS where their ramps need it); the other chain routes (their flight
+    cuts the line's corners, and may pass what the line meets); the other shifted
+    routes; the lattice routes (:mod:`rksp.planner.lrk.lattice`), beside and then
+    (from LS) under or over the conflict."""
     marks = _return(plan, lg)
     end = int(marks[-1])
     vehicle, checker = builder.problem.vehicle, builder.checker(static)
     touching = builder.checker(static, clearance=0.0)
-    clear: list[tuple[np.ndarray, int]] = []
-    blocked: list[tuple[np.ndarray, int]] = []
+    clear: list[tuple[np.ndarray, int, int]] = []
+    blocked: list[tuple[np.ndarray, int, int]] = []
     for chain in shortest_first(plan.states[start, :3], chains, plan.states[end, :3]):
         back = np.vstack([chain, plan.states[marks, :3]])
-        route = np.vstack([plan.states[lead, :3], chain, plan.states[marks[:-1], :3]]), end
-        (clear if touching.valid_prefix(back) == len(back) else blocked).append(route)
-    shifted = ((r.waypoints, r.end) for r in shifted_routes(
-        plan, start, cp1, cp2, checker, vehicle.cruise_speed / vehicle.yaw_rate_max))
+        route = np.vstack([plan.states[lead, :3], chain, plan.states[marks[:-1], :3]])
+        (clear if touching.valid_prefix(back) == len(back) else blocked).append(
+            (route, start, end))
+    shifted = ((r.waypoints, r.start, r.end) for r in shifted_routes(
+        plan, ls, start, cp1, cp2, checker, vehicle.cruise_speed / vehicle.yaw_rate_max))
     yield from clear
     yield from itertools.islice(shifted, SHIFTS_FIRST)
     yield from blocked
     yield from shifted
-    lattice = lattice_route(plan, start, cp1, cp2, checker)
-    if lattice is not None:
-        yield lattice.waypoints, lattice.end
+    for first, axis in ((start, SIDE), (ls, DEPTH)):
+        lattice = lattice_route(plan, first, cp1, cp2, checker, axis)
+        if lattice is not None:
+            yield lattice.waypoints, lattice.start, lattice.end
 
 
 def detours(builder: SectionBuilder, plan: Trajectory, ls: int, cp1: int, cp2: int,
@@ -113,17 +119,17 @@ def detours(builder: SectionBuilder, plan: Trajectory, ls: int, cp1: int, cp2: i
     each section (its times from 0, as a local tree's), the plan sample it leaves at
     and the one it ends at."""
     start, lead = _departure(plan, ls, cp1)
-    s0, t0 = builder.root(plan, start), float(plan.t[start])
     checker = builder.checker(static)
     clearance = builder.problem.scenario.clearance
     step_length = builder.problem.vehicle.cruise_speed * builder.sim.dt
-    routes = _routes(builder, plan, start, lead, cp1, cp2, chains, lg, static)
-    for points, end in itertools.islice(routes, DETOUR_FLIGHTS):
+    routes = _routes(builder, plan, ls, start, lead, cp1, cp2, chains, lg, static)
+    for points, leave, end in itertools.islice(routes, DETOUR_FLIGHTS):
         if deadline.expired():
             return
+        s0, t0 = builder.root(plan, leave), float(plan.t[leave])
         goal = Goal(plan.states[end, :3].copy(), DETOUR_CAPTURE, float(plan.states[end, 5]),
                     DETOUR_HEADING)
-        route = np.vstack([plan.states[start, :3], points, goal.position])
+        route = np.vstack([plan.states[leave, :3], points, goal.position])
         length = float(np.linalg.norm(np.diff(route, axis=0), axis=1).sum())
         flight = WaypointFollower(builder.los, checker, goal).fly(
             s0, points, int(DETOUR_STRETCH * length / step_length))
@@ -133,4 +139,4 @@ def detours(builder: SectionBuilder, plan: Trajectory, ls: int, cp1: int, cp2: i
         if first_conflict(t0 + t, flight.states[:, :3], moving, clearance):
             continue
         controls = np.vstack([flight.controls, flight.controls[-1:]])
-        yield Trajectory(t, flight.states, controls), start, end
+        yield Trajectory(t, flight.states, controls), leave, end

@@ -1,23 +1,28 @@
-"""The lattice route beside a conflict: the shortest clear lateral offset profile.
+"""The lattice routes beside a conflict: the shortest clear offset profiles.
 
-A route for the autopilot's detour (:mod:`rksp.planner.lrk.detour`), found
+Routes for the autopilot's detour (:mod:`rksp.planner.lrk.detour`), found
 where one uniform shift (:mod:`rksp.planner.lrk.shift`) is not clear, e.g.
 through a gap between obstacles beside a plan that already bends around
-others.  Stations every ``STATION_SPACING`` m of the plan's path carry lateral
-offsets (horizontal, square to the plan's heading, ``OFFSET_STEP`` m apart up to
-``OFFSET_REACH`` m either side) as a Frenet-frame lattice does.  A cell is free
+others, or under a pile of them.  Stations every ``STATION_SPACING`` m of the
+plan's path carry offsets as a Frenet-frame lattice does, along one
+:class:`Axis`: ``SIDE`` (horizontal, square to the plan's heading, 2 m apart up
+to 60 m either side) or ``DEPTH`` (vertical, 1 m apart up to 30 m up or down,
+changing by one step a station at most: a slope of 1/6, 9.5 deg, under the 12
+deg pitch limit).  A cell is free
 when it is in bounds and farther from every obstacle than the clearance plus a
 margin that grows with the offset to ``SHIFT_MARGIN`` + ``CHORD_ALLOWANCE`` (the
 plan's own path, offset 0, is as good as the plan).  Dynamic programming finds the offset
 profile from offset 0 at the first station to offset 0 over the last
 ``SHIFT_TAIL`` m that is shortest (each step's length on the offset curve, with
 the plan's curvature, plus ``OFFSET_COST`` per metre of offset and of path)
-while changing by at most ``MAX_CHANGE`` steps from one station to the next.
+while changing by at most the axis's steps from one station to the next.
 Distances come from FCL only where the 1-Lipschitz bounds from the nearest
 coarse samples do not already decide a cell.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -35,13 +40,25 @@ from rksp.planner.lrk.shift import (
 )
 
 STATION_SPACING = 6.0    # m of path between stations
-OFFSET_STEP = 2.0        # m between offsets at a station
-OFFSET_REACH = 60.0      # m, largest offset either side
-MAX_CHANGE = 2           # offset steps a profile may change by between stations
 OFFSET_COST = 0.01       # cost per m of offset per m of path (keeps near the plan)
 MARGIN_RAMP = 10.0       # m of offset over which the margin grows to SHIFT_MARGIN
 COARSE_EVERY = 4         # offsets between the cells whose distance is always computed
 RAMP_ROOM = 60.0         # m of path after CP2 (past the hold) to come back onto the plan
+
+
+@dataclass(frozen=True)
+class Axis:
+    """A lattice's offsets: ``name`` ("side" or "depth"), ``step`` m apart up to
+    ``reach`` m either way, changing by at most ``max_change`` steps a station."""
+
+    name: str
+    step: float
+    reach: float
+    max_change: int
+
+
+SIDE = Axis("side", 2.0, 60.0, 2)
+DEPTH = Axis("depth", 1.0, 30.0, 1)
 
 
 def _free_cells(checker: ValidityChecker, base: np.ndarray, normal: np.ndarray,
@@ -71,7 +88,7 @@ def _free_cells(checker: ValidityChecker, base: np.ndarray, normal: np.ndarray,
 
 
 def _profile(free: np.ndarray, offsets: np.ndarray, curvature: np.ndarray,
-             pinned: np.ndarray) -> np.ndarray | None:
+             pinned: np.ndarray, axis: Axis) -> np.ndarray | None:
     """Offset index per station of the cheapest profile through free cells, offset 0 at
     the ``pinned`` stations; None when there is none."""
     n, k = free.shape
@@ -85,9 +102,9 @@ def _profile(free: np.ndarray, offsets: np.ndarray, curvature: np.ndarray,
     along = STATION_SPACING * np.maximum(0.2, 1.0 - offsets[None, :] * curvature[:, None])
     for i in range(1, n):
         best, frm = np.full(k, np.inf), np.zeros(k, dtype=int)
-        for change in range(-MAX_CHANGE, MAX_CHANGE + 1):
+        for change in range(-axis.max_change, axis.max_change + 1):
             prev = np.clip(np.arange(k) - change, 0, k - 1)
-            step = np.hypot(along[i], OFFSET_STEP * change) \
+            step = np.hypot(along[i], axis.step * change) \
                 + OFFSET_COST * STATION_SPACING * np.abs(offsets)
             total = np.where((np.arange(k) - change >= 0) & (np.arange(k) - change < k),
                              cost[prev] + step, np.inf)
@@ -104,8 +121,9 @@ def _profile(free: np.ndarray, offsets: np.ndarray, curvature: np.ndarray,
 
 
 def lattice_route(plan: Trajectory, start: int, cp1: int, cp2: int,
-                  checker: ValidityChecker) -> Route | None:
-    """The lattice route (module docstring) from plan sample ``start``, or None."""
+                  checker: ValidityChecker, axis: Axis = SIDE) -> Route | None:
+    """The lattice route (module docstring) along ``axis`` from plan sample ``start``,
+    or None."""
     arc = arc_length(plan.states[start:, :3])
     stop = arc[cp2 - start] + SHIFT_HOLD + RAMP_ROOM + SHIFT_TAIL
     if stop > arc[-1]:
@@ -113,17 +131,21 @@ def lattice_route(plan: Trajectory, start: int, cp1: int, cp2: int,
     stations = np.arange(0.0, stop, STATION_SPACING)
     index = start + np.searchsorted(arc, stations)
     base = plan.states[index, :3]
-    heading = np.unwrap(plan.states[index, PSI])
-    normal = np.column_stack([-np.sin(heading), np.cos(heading), np.zeros_like(heading)])
-    curvature = np.gradient(heading, STATION_SPACING)
-    offsets = np.arange(-OFFSET_REACH, OFFSET_REACH + 0.5 * OFFSET_STEP, OFFSET_STEP)
+    if axis.name == "side":
+        heading = np.unwrap(plan.states[index, PSI])
+        normal = np.column_stack([-np.sin(heading), np.cos(heading), np.zeros_like(heading)])
+        curvature = np.gradient(heading, STATION_SPACING)
+    else:
+        normal = np.tile([0.0, 0.0, 1.0], (len(index), 1))
+        curvature = np.zeros(len(index))
+    offsets = np.arange(-axis.reach, axis.reach + 0.5 * axis.step, axis.step)
     free = _free_cells(checker, base, normal, offsets)
     pinned = np.r_[0, np.nonzero(stations >= stop - SHIFT_TAIL)[0]]
-    chosen = _profile(free, offsets, curvature, pinned)
+    chosen = _profile(free, offsets, curvature, pinned, axis)
     if chosen is None or not np.any(offsets[chosen]):
         return None
     path = base + offsets[chosen][:, None] * normal
     every = max(1, round(SHIFT_SPACING / STATION_SPACING))
     length = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
     peak = float(offsets[chosen][np.argmax(np.abs(offsets[chosen]))])
-    return Route(path[every:-1:every], int(index[-1]), length, peak, "lattice")
+    return Route(path[every:-1:every], start, int(index[-1]), length, peak, axis.name)

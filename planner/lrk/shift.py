@@ -1,14 +1,17 @@
 """Shifted routes beside a conflict: the plan's own path, moved aside where it meets it.
 
-A route for the autopilot's detour (:mod:`rksp.planner.lrk.detour`): from the
-detour's first sample the plan's path is shifted smoothly aside, horizontally
-(square to the plan's heading, either side) or vertically, by ``offset`` m; the
-shift holds from ``SHIFT_HOLD`` m of path before CP1 to as far past CP2 and then
-eases back onto the path.  The shape follows the plan's own bends (earlier
+A route for the autopilot's detour (:mod:`rksp.planner.lrk.detour`): the plan's
+path is shifted smoothly aside, horizontally (square to the plan's heading,
+either side) or vertically, by ``offset`` m; the shift holds from
+``SHIFT_HOLD`` m of path before CP1 to as far past CP2 and then eases back onto
+the path.  A route leaves the plan at the detour's first sample, or earlier
+(down to LS) where its ramp needs the room: a vertical ramp within the pitch
+limit takes about 7 m of path per metre of depth.  The shape follows the plan's own bends (earlier
 detours included), as a Frenet-frame lattice of lateral offsets does, so a
 vehicle passing a chain of obstacles keeps the side it has.  Each ramp is a
 half cosine long enough for the vehicle's turn radius (horizontal shifts) or
-its pitch limit (vertical ones).  A route counts only if its points keep
+its pitch limit (vertical ones: a straight ramp at ``DEPTH_SLOPE``, whose corners
+the pitch-rate-limited autopilot rounds within a few metres).  A route counts only if its points keep
 ``CHORD_ALLOWANCE`` m more than the clearance from every known obstacle, and up
 to ``SHIFT_MARGIN`` m more again in proportion to their shift, and stay in
 bounds, so the line-of-sight flight that cuts its corners keeps clear too.
@@ -30,7 +33,7 @@ from rksp.planner.lrk.conflict import arc_length
 #: m, horizontal shifts tried (each side), smallest first
 HORIZONTAL_SHIFTS = (10.0, 13.0, 16.0, 20.0, 24.0, 29.0, 34.0, 40.0, 46.0, 53.0, 60.0)
 #: m, vertical shifts tried (up and down)
-VERTICAL_SHIFTS = (8.0, 14.0, 20.0)
+VERTICAL_SHIFTS = (8.0, 11.0, 14.0, 17.0, 20.0, 24.0)
 SHIFT_HOLD = 12.0        # m of path before CP1 and after CP2 over which the shift holds
 SHIFT_MARGIN = 3.0       # m beyond the clearance that a route's polyline keeps
 SHIFT_SPACING = 15.0     # m of path between a route's waypoints
@@ -38,16 +41,17 @@ SHIFT_CHECK = 4.0        # m of path between the points of the polyline that is 
 SHIFT_TAIL = 45.0        # m of unshifted path after the ramp back, before the route ends
 CHORD_ALLOWANCE = 0.5    # m a polyline between checked points may come nearer than they
 RAMP_MIN = 30.0          # m, shortest ramp
-PITCH_SLOPE = 0.15       # the steepest slope (rise over run) of a vertical ramp
+DEPTH_SLOPE = 0.17       # slope (rise over run) of a vertical ramp: 9.6 deg, the limit 12
 
 
 @dataclass(frozen=True)
 class Route:
-    """A detour's route: its waypoints (k, 3) m after the first one, the plan sample it
-    ends on, its length (m) and its (largest) shift (m) along ``axis``: "side" or
-    "depth" for a shifted route, "lattice" for the lattice route."""
+    """A detour's route: its waypoints (k, 3) m after the first one, the plan samples it
+    leaves at and ends on, its length (m) and its (largest) shift (m) along ``axis``:
+    "side" or "depth" (a shifted route or a lattice route)."""
 
     waypoints: np.ndarray
+    start: int
     end: int
     length: float
     offset: float
@@ -55,21 +59,22 @@ class Route:
 
 
 def _ramp_length(offset: float, axis: str, turn_radius: float) -> float:
-    """m of path over which a half-cosine ramp of ``offset`` m stays within the turn
-    radius (a side shift's peak curvature ~ pi^2 d / 2 L^2) or the pitch slope (a
-    vertical one's peak slope is pi d / 2 L)."""
+    """m of path over which a ramp of ``offset`` m stays within the turn radius (a side
+    shift's half cosine: peak curvature ~ pi^2 d / 2 L^2) or the slope ``DEPTH_SLOPE``
+    (a vertical one's straight ramp)."""
     if axis == "side":
         return max(RAMP_MIN, math.pi * math.sqrt(abs(offset) * turn_radius / 2.0))
-    return max(RAMP_MIN, math.pi * abs(offset) / (2.0 * PITCH_SLOPE))
+    return max(RAMP_MIN, abs(offset) / DEPTH_SLOPE)
 
 
-def _profile(s: np.ndarray, rise: tuple[float, float], fall: tuple[float, float]
-             ) -> np.ndarray:
-    """Shift factor 0..1 at path positions ``s`` (m): half-cosine up over ``rise``, 1,
-    half-cosine down over ``fall``."""
+def _profile(s: np.ndarray, rise: tuple[float, float], fall: tuple[float, float],
+             axis: str) -> np.ndarray:
+    """Shift factor 0..1 at path positions ``s`` (m): up over ``rise``, 1, down over
+    ``fall``; by half cosines for a side shift, straight for a vertical one."""
     up = np.clip((s - rise[0]) / max(rise[1] - rise[0], 1e-9), 0.0, 1.0)
     down = np.clip((fall[1] - s) / max(fall[1] - fall[0], 1e-9), 0.0, 1.0)
-    return 0.5 * (1.0 - np.cos(np.pi * np.minimum(up, down)))
+    ramp = np.minimum(up, down)
+    return 0.5 * (1.0 - np.cos(np.pi * ramp)) if axis == "side" else ramp
 
 
 def _clear(checker: ValidityChecker, points: np.ndarray, factor: np.ndarray) -> bool:
@@ -84,46 +89,54 @@ def _clear(checker: ValidityChecker, points: np.ndarray, factor: np.ndarray) -> 
     return all(checker.distance(points[i]) > need[i] for i in np.argsort(-factor, kind="stable"))
 
 
-def _candidate(plan: Trajectory, start: int, arc: np.ndarray, span: tuple[float, float],
-               direction: np.ndarray, offset: float, ramp: float
-               ) -> tuple[np.ndarray, np.ndarray, int] | None:
-    """A shifted path from sample ``start``: its positions (n, 3) m, shift factors (n,)
-    and last index into ``arc``; None when there is no room to shift and come back."""
+def _candidate(plan: Trajectory, first: int, arc: np.ndarray, start_s: float,
+               span: tuple[float, float], direction: np.ndarray, offset: float, axis: str,
+               ramp: float) -> tuple[int, np.ndarray, np.ndarray, int] | None:
+    """A shifted path: the sample it leaves the plan at (the one ``start_s`` m of path
+    from sample ``first``, or earlier where the ramp needs the room), its positions
+    (n, 3) m and shift factors (n,) from there, and its last index into ``arc`` (the
+    path's arc from ``first``); None when there is no room to shift and come back."""
     s1, s2 = span
-    rise = (max(s1 - ramp, min(SHIFT_SPACING, s1 - RAMP_MIN)), s1)
+    leave = int(np.searchsorted(arc, min(start_s, max(0.0, s1 - ramp - SHIFT_SPACING))))
+    s0 = arc[leave]
+    rise = (max(s1 - ramp, min(s0 + SHIFT_SPACING, s1 - RAMP_MIN)), s1)
     fall = (s2, s2 + ramp)
     last = int(np.searchsorted(arc, fall[1] + SHIFT_TAIL))
-    if last >= len(arc) or rise[0] < 0.0:
+    if last >= len(arc) or rise[0] < s0:
         return None
-    factor = _profile(arc[:last + 1], rise, fall)
-    path = plan.states[start:start + last + 1, :3] + offset * factor[:, None] * (
-        direction[:last + 1])
-    return path, factor, last
+    factor = _profile(arc[leave:last + 1], rise, fall, axis)
+    path = plan.states[first + leave:first + last + 1, :3] + offset * factor[:, None] * (
+        direction[leave:last + 1])
+    return leave, path, factor, last
 
 
-def shifted_routes(plan: Trajectory, start: int, cp1: int, cp2: int,
+def shifted_routes(plan: Trajectory, first: int, start: int, cp1: int, cp2: int,
                    checker: ValidityChecker, turn_radius: float) -> Iterator[Route]:
-    """The routes (module docstring) from sample ``start`` that keep clear, shortest
-    first (each checked only when the shorter ones are done with); ``checker`` holds the
-    obstacles, clearance and bounds."""
-    arc = arc_length(plan.states[start:, :3])
-    span = (arc[cp1 - start] - SHIFT_HOLD, arc[cp2 - start] + SHIFT_HOLD)
-    heading = plan.states[start:, PSI]
+    """The routes (module docstring) from sample ``start`` (or earlier, not before
+    ``first``) that keep clear, shortest first (each checked only when the shorter ones
+    are done with); ``checker`` holds the obstacles, clearance and bounds."""
+    arc = arc_length(plan.states[first:, :3])
+    span = (arc[cp1 - first] - SHIFT_HOLD, arc[cp2 - first] + SHIFT_HOLD)
+    heading = plan.states[first:, PSI]
     side = np.column_stack([-np.sin(heading), np.cos(heading), np.zeros_like(heading)])
     up = np.tile([0.0, 0.0, 1.0], (len(arc), 1))
     shifts = [(sign * d, "side") for d in HORIZONTAL_SHIFTS for sign in (1.0, -1.0)]
     shifts += [(sign * d, "depth") for d in VERTICAL_SHIFTS for sign in (-1.0, 1.0)]
     candidates = []
     for offset, axis in shifts:
-        found = _candidate(plan, start, arc, span, side if axis == "side" else up, offset,
+        found = _candidate(plan, first, arc, float(arc[start - first]), span,
+                           side if axis == "side" else up, offset, axis,
                            _ramp_length(offset, axis, turn_radius))
         if found is not None:
-            path, factor, last = found
+            leave, path, factor, last = found
             length = float(np.linalg.norm(np.diff(path[::10], axis=0), axis=1).sum())
-            candidates.append((length, offset, axis, path, factor, last))
-    for length, offset, axis, path, factor, last in sorted(candidates, key=lambda c: c[0]):
-        at = np.r_[np.searchsorted(arc, np.arange(0.0, arc[last], SHIFT_CHECK)), last]
+            candidates.append((length, offset, axis, leave, path, factor, last))
+    for length, offset, axis, leave, path, factor, last in sorted(candidates,
+                                                                  key=lambda c: c[0]):
+        along = arc[leave:last + 1] - arc[leave]
+        at = np.r_[np.searchsorted(along, np.arange(0.0, along[-1], SHIFT_CHECK)),
+                   len(along) - 1]
         if _clear(checker, path[at], factor[at]):
-            marks = np.searchsorted(arc, np.arange(SHIFT_SPACING, arc[last] - SHIFT_SPACING,
-                                                   SHIFT_SPACING))
-            yield Route(path[marks], start + last, length, offset, axis)
+            marks = np.searchsorted(along, np.arange(SHIFT_SPACING,
+                                                     along[-1] - SHIFT_SPACING, SHIFT_SPACING))
+            yield Route(path[marks], first + leave, first + last, length, offset, axis)

@@ -10,9 +10,9 @@ from rksp.planner.core.problem import PlanningProblem, build_problem
 from rksp.planner.core.scenario import builtin_scenario, parse_obstacle
 from rksp.planner.core.trajectory import Trajectory
 from rksp.planner.core.validity import ValidityChecker
-from rksp.planner.lrk.lattice import lattice_route
+from rksp.planner.lrk.lattice import DEPTH, lattice_route
 from rksp.planner.lrk.sections import CHECKERS, SectionBuilder
-from rksp.planner.lrk.shift import SHIFT_MARGIN, shifted_routes
+from rksp.planner.lrk.shift import DEPTH_SLOPE, SHIFT_MARGIN, shifted_routes
 
 CLEARANCE = 2.0
 TURN_RADIUS = 29.4       # m, the default vehicle's cruise speed over its yaw-rate limit
@@ -52,14 +52,15 @@ def test_shifted_routes_pass_a_sphere_on_the_path_shortest_first() -> None:
     checker = _checker(_sphere("s", 250.0, 0.0))
     cp1, cp2 = _conflict(plan, checker)
     start = int(np.searchsorted(plan.states[:, 0], plan.states[cp1, 0] - 100.0))
-    routes = list(shifted_routes(plan, start, cp1, cp2, checker, TURN_RADIUS))
+    routes = list(shifted_routes(plan, start, start, cp1, cp2, checker, TURN_RADIUS))
     assert routes, "a lone sphere in open water must leave a shifted route"
     lengths = [r.length for r in routes]
     assert lengths == sorted(lengths)
     # the 10 m shift is not enough for a 10 m sphere plus clearance; the first is wider
     assert abs(routes[0].offset) > 10.0 + CLEARANCE
     for route in routes:
-        line = _polyline(plan.states[start, :3], route.waypoints, plan.states[route.end, :3])
+        line = _polyline(plan.states[route.start, :3], route.waypoints,
+                         plan.states[route.end, :3])
         gaps = np.linalg.norm(line - [250.0, 0.0, 20.0], axis=1) - 10.0
         assert gaps.min() > CLEARANCE, (route.offset, route.axis)
         assert route.end > cp2                 # it ends back on the plan, past the conflict
@@ -73,7 +74,7 @@ def test_shifted_routes_keep_the_side_that_is_free() -> None:
     checker = _checker(_sphere("s", 250.0, 0.0), _sphere("flank", 250.0, 24.0))
     cp1, cp2 = _conflict(plan, checker)
     start = int(np.searchsorted(plan.states[:, 0], plan.states[cp1, 0] - 100.0))
-    routes = list(shifted_routes(plan, start, cp1, cp2, checker, TURN_RADIUS))
+    routes = list(shifted_routes(plan, start, start, cp1, cp2, checker, TURN_RADIUS))
     side = [r for r in routes if r.axis == "side"]
     assert side and all(r.offset < 0.0 or r.offset > 34.0 + CLEARANCE + SHIFT_MARGIN
                         for r in side)
@@ -87,8 +88,55 @@ def test_no_route_where_a_wall_spans_the_whole_width() -> None:
     checker = _checker(wall)
     cp1, cp2 = _conflict(plan, checker)
     start = int(np.searchsorted(plan.states[:, 0], plan.states[cp1, 0] - 100.0))
-    assert list(shifted_routes(plan, start, cp1, cp2, checker, TURN_RADIUS)) == []
+    assert list(shifted_routes(plan, start, start, cp1, cp2, checker, TURN_RADIUS)) == []
     assert lattice_route(plan, start, cp1, cp2, checker) is None
+
+
+def _shallow_wall() -> dict:
+    """A wall across the whole width from the surface to 26 m (the plan flies at 20 m,
+    the bounds go to 50 m): the only way is under it."""
+    return {"id": "wall", "type": "box", "center": [250.0, 0.0, 13.0],
+            "size": [10.0, 400.0, 26.0], "yaw": 0.0}
+
+
+def _slopes(start: np.ndarray, route_points: np.ndarray, end: np.ndarray) -> np.ndarray:
+    points = np.vstack([start, route_points, end])
+    step = np.diff(points, axis=0)
+    return np.abs(step[:, 2]) / np.maximum(np.linalg.norm(step[:, :2], axis=1), 1e-9)
+
+
+def test_a_vertical_route_leaves_the_plan_early_where_its_ramp_needs_the_room() -> None:
+    plan = _straight()
+    checker = _checker(_shallow_wall())
+    cp1, cp2 = _conflict(plan, checker)
+    ls = int(np.searchsorted(plan.states[:, 0], plan.states[cp1, 0] - 200.0))
+    start = int(np.searchsorted(plan.states[:, 0], plan.states[cp1, 0] - 60.0))
+    routes = list(shifted_routes(plan, ls, start, cp1, cp2, checker, TURN_RADIUS))
+    assert routes and all(r.axis == "depth" and r.offset > 0.0 for r in routes)
+    route = routes[0]
+    # 28 m plus the margins below the surface, from 20 m: a ramp of ~100 m at the slope,
+    # which the 60 m from the detour's own start cannot hold
+    assert ls <= route.start < start
+    line = _polyline(plan.states[route.start, :3], route.waypoints, plan.states[route.end, :3])
+    assert all(checker.distance(p) > CLEARANCE for p in line)
+    slopes = _slopes(plan.states[route.start, :3], route.waypoints, plan.states[route.end, :3])
+    assert slopes.max() <= DEPTH_SLOPE + 1e-4     # (the samples are 0.15 m apart)
+
+
+def test_the_depth_lattice_passes_under_a_wall_from_ls() -> None:
+    plan = _straight()
+    checker = _checker(_shallow_wall())
+    cp1, cp2 = _conflict(plan, checker)
+    ls = int(np.searchsorted(plan.states[:, 0], plan.states[cp1, 0] - 200.0))
+    assert lattice_route(plan, ls, cp1, cp2, checker) is None      # no way beside it
+    route = lattice_route(plan, ls, cp1, cp2, checker, DEPTH)
+    assert route is not None and route.axis == "depth" and route.start == ls
+    assert route.offset > 28.0 + CLEARANCE - 20.0                   # down, below the wall
+    line = _polyline(plan.states[ls, :3], route.waypoints, plan.states[route.end, :3])
+    assert all(checker.distance(p) > CLEARANCE for p in line)
+    # one metre of depth per 6 m station at most: within the pitch limit
+    slopes = _slopes(plan.states[ls, :3], route.waypoints, plan.states[route.end, :3])
+    assert slopes.max() <= 1.0 / 6.0 + 1e-6
 
 
 def test_lattice_route_threads_a_gap_between_staggered_obstacles() -> None:
@@ -100,7 +148,7 @@ def test_lattice_route_threads_a_gap_between_staggered_obstacles() -> None:
     cp1, cp2 = _conflict(plan, checker)
     start = int(np.searchsorted(plan.states[:, 0], plan.states[cp1, 0] - 100.0))
     route = lattice_route(plan, start, cp1, cp2, checker)
-    assert route is not None and route.axis == "lattice"
+    assert route is not None and route.axis == "side"
     line = _polyline(plan.states[start, :3], route.waypoints, plan.states[route.end, :3])
     assert all(checker.distance(p) > CLEARANCE for p in line)
     assert route.end > cp2 and abs(route.offset) > 10.0
