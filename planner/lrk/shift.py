@@ -6,15 +6,16 @@ either side) or vertically, by ``offset`` m; the shift holds from
 ``SHIFT_HOLD`` m of path before CP1 to as far past CP2 and then eases back onto
 the path.  A route leaves the plan at the detour's first sample, or earlier
 (down to LS) where its ramp needs the room: a vertical ramp within the pitch
-limit takes about 7 m of path per metre of depth.  The shape follows the plan's own bends (earlier
-detours included), as a Frenet-frame lattice of lateral offsets does, so a
-vehicle passing a chain of obstacles keeps the side it has.  Each ramp is a
-half cosine long enough for the vehicle's turn radius (horizontal shifts) or
-its pitch limit (vertical ones: a straight ramp at ``DEPTH_SLOPE``, whose corners
-the pitch-rate-limited autopilot rounds within a few metres).  A route counts only if its points keep
-``CHORD_ALLOWANCE`` m more than the clearance from every known obstacle, and up
-to ``SHIFT_MARGIN`` m more again in proportion to their shift, and stay in
-bounds, so the line-of-sight flight that cuts its corners keeps clear too.
+limit takes about 6 m of path per metre of depth.  The shape follows the plan's
+own bends (earlier detours included), as a Frenet-frame lattice of lateral
+offsets does, so a vehicle passing a chain of obstacles keeps the side it has.
+A side shift's ramps are half cosines long enough for the vehicle's turn
+radius; a vertical one's are straight at ``DEPTH_SLOPE``, and the
+pitch-rate-limited autopilot rounds their corners within a few metres.  A route
+counts only if its points keep ``CHORD_ALLOWANCE`` m more than the clearance
+from every known obstacle, and up to ``SHIFT_MARGIN`` m more again in
+proportion to their shift, and stay in bounds, so the line-of-sight flight
+that cuts its corners keeps clear too.
 """
 
 from __future__ import annotations
