@@ -16,7 +16,9 @@ prints, all from this one run:
   refinement, the same plan in this process (``rksp.planner.pipeline.plan``,
   same scenario and seed; interleaved with the 1-client calls so drift hits
   both alike) and the overhead ratio HTTP / in-process (medians); the same at 1
-  client on ``maze-like``;
+  client on ``maze-like``, after one uncounted maze-like plan in each planning
+  worker and one in this process (each process builds the solver of a node count
+  on its first plan of it);
 - ``/replan`` latency p50/p95/p99 to the repaired plan with 1 and 4 vehicles
   re-planning at once (each its own open-water plan, seeds ``--seed`` + 0..4; per
   round a fresh sphere, radius 10 m, centred on the current plan's sample 90 s ahead
@@ -204,6 +206,19 @@ def _interleaved(url: str, name: str, seed: int, budget_s: float, n: int
     http.wall_s -= sum(local.latencies)
     local.wall_s -= sum(http.latencies)
     return http, local
+
+
+def _warm_maze(url: str, seed: int, budget_s: float) -> tuple[Calls, float]:
+    """The first maze-like plans, not counted: one in each of the server's two planning
+    workers at once, and one in this process.  A process builds the NPO solver of a node
+    count it has not met on its first plan of that count (~1.5 s for maze-like's 384
+    intervals): without this, two of the three counted HTTP plans would each pay a
+    build (one per worker) against one of the three in-process plans, and the
+    overhead would measure that rather than the service."""
+    body = _plan_body("maze-like", seed, budget_s)
+    cold = _plans(url, body, 2, 1)
+    seconds, _ = _in_process(_problem(body), seed, budget_s)
+    return cold, seconds
 
 
 def _sample_at(samples: list[dict[str, Any]], t: float) -> dict[str, Any]:
@@ -395,7 +410,9 @@ def _run(server: Server, n_plans: int, rounds: int, levels: tuple[int, ...], see
         rows.append(_row("/plan open-water", by_level[clients], clients))
     rows.append(_row("in-process plan() open-water", local1, 1))
     maze: tuple[Calls, Calls] | None = None
+    maze_cold: tuple[Calls, float] | None = None
     if not quick:
+        maze_cold = _warm_maze(url, seed, budget)
         maze = _interleaved(url, "maze-like", seed, budget, 3)
         rows.append(_row("/plan maze-like", maze[0], 1))
         rows.append(_row("in-process plan() maze-like", maze[1], 1))
@@ -421,8 +438,13 @@ def _run(server: Server, n_plans: int, rounds: int, levels: tuple[int, ...], see
                   f" in-process; throughput {len(calls.latencies) / calls.wall_s:.3f} plans/s"
                   f" = {len(calls.latencies) / calls.wall_s * np.median(local1.latencies):.2f}"
                   " x one in-process planner")
-    if maze is not None:
+    if maze is not None and maze_cold is not None:
         print(_overhead("overhead maze-like, 1 client", maze[0], maze[1], OVERHEAD_GOAL))
+        cold_http, cold_local = maze_cold
+        print(f"  not counted: each side's first maze-like plans (both workers at once:"
+              f" {', '.join(f'{v:.1f}' for v in cold_http.latencies)} s; in this process"
+              f" {cold_local:.1f} s), in which every process builds the NPO solver of the"
+              f" plan's node count once")
     else:
         print("overhead maze-like: skipped (--quick); the goal (< 5 %) is not measured")
     p95 = _pct(four.latencies, 95)

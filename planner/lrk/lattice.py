@@ -8,16 +8,16 @@ plan's path carry offsets as a Frenet-frame lattice does, along one
 :class:`Axis`: ``SIDE`` (horizontal, square to the plan's heading, 2 m apart up
 to 60 m either side) or ``DEPTH`` (vertical, 1 m apart up to 30 m up or down,
 changing by one step a station at most: a slope of 1/6, 9.5 deg, under the 12
-deg pitch limit).  A cell is free
-when it is in bounds and farther from every obstacle than the clearance plus a
+deg pitch limit).  A cell is free when it is in bounds and farther from every obstacle than the clearance plus a
 margin that grows with the offset to ``SHIFT_MARGIN`` + ``CHORD_ALLOWANCE`` (the
-plan's own path, offset 0, is as good as the plan).  Dynamic programming finds the offset
-profile from offset 0 at the first station to offset 0 over the last
-``SHIFT_TAIL`` m that is shortest (each step's length on the offset curve, with
-the plan's curvature, plus ``OFFSET_COST`` per metre of offset and of path)
-while changing by at most the axis's steps from one station to the next.
-Distances come from FCL only where the 1-Lipschitz bounds from the nearest
-coarse samples do not already decide a cell.
+plan's own path, offset 0, is as good as the plan).  Dynamic programming finds
+the offset profile from offset 0 at the first station to offset 0 over the last
+``SHIFT_TAIL`` m (ending with the plan where it ends sooner: near the goal) that
+is shortest (each step's length on the offset curve, with the plan's curvature,
+plus ``OFFSET_COST`` per metre of offset and of path) while changing by at most
+the axis's steps from one station to the next.  Distances come from FCL only
+where the 1-Lipschitz bounds from the nearest coarse samples do not already
+decide a cell.
 """
 
 from __future__ import annotations
@@ -125,8 +125,9 @@ def lattice_route(plan: Trajectory, start: int, cp1: int, cp2: int,
     """The lattice route (module docstring) along ``axis`` from plan sample ``start``,
     or None."""
     arc = arc_length(plan.states[start:, :3])
-    stop = arc[cp2 - start] + SHIFT_HOLD + RAMP_ROOM + SHIFT_TAIL
-    if stop > arc[-1]:
+    # near the plan's end the route ends with it (the goal), if there is room to come back
+    stop = min(arc[cp2 - start] + SHIFT_HOLD + RAMP_ROOM + SHIFT_TAIL, arc[-1])
+    if stop < arc[cp2 - start] + SHIFT_HOLD + SHIFT_TAIL:
         return None
     stations = np.arange(0.0, stop, STATION_SPACING)
     index = start + np.searchsorted(arc, stations)

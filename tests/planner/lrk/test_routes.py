@@ -10,7 +10,7 @@ from rksp.planner.core.problem import PlanningProblem, build_problem
 from rksp.planner.core.scenario import builtin_scenario, parse_obstacle
 from rksp.planner.core.trajectory import Trajectory
 from rksp.planner.core.validity import ValidityChecker
-from rksp.planner.lrk.lattice import DEPTH, lattice_route
+from rksp.planner.lrk.lattice import DEPTH, STATION_SPACING, lattice_route
 from rksp.planner.lrk.sections import CHECKERS, SectionBuilder
 from rksp.planner.lrk.shift import DEPTH_SLOPE, SHIFT_MARGIN, shifted_routes
 
@@ -171,3 +171,16 @@ def test_a_section_builder_keeps_the_checkers_of_the_latest_obstacle_sets() -> N
     for k in range(CHECKERS + 1):                              # the oldest are let go
         builder.checker([*static, parse_obstacle(_sphere(f"n{k}", 50.0, 50.0), f"n{k}")])
     assert builder.checker(static) is not first
+
+
+def test_near_the_plans_end_the_lattice_route_ends_with_it() -> None:
+    plan = _straight()                          # 500 m long
+    checker = _checker(_sphere("s", 420.0, 0.0))
+    cp1, cp2 = _conflict(plan, checker)
+    start = int(np.searchsorted(plan.states[:, 0], plan.states[cp1, 0] - 100.0))
+    # 68 m of plan past CP2: less than the route's ramp room and tail, enough to come back
+    route = lattice_route(plan, start, cp1, cp2, checker)
+    assert route is not None                     # (the old rule asked 117 m past CP2)
+    assert plan.states[-1, 0] - plan.states[route.end, 0] < STATION_SPACING   # its last station
+    line = _polyline(plan.states[start, :3], route.waypoints, plan.states[route.end, :3])
+    assert all(checker.distance(p) > CLEARANCE for p in line)
