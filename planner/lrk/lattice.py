@@ -8,9 +8,10 @@ plan's path carry offsets as a Frenet-frame lattice does, along one
 :class:`Axis`: ``SIDE`` (horizontal, square to the plan's heading, 2 m apart up
 to 60 m either side) or ``DEPTH`` (vertical, 1 m apart up to 30 m up or down,
 changing by one step a station at most: a slope of 1/6, 9.5 deg, under the 12
-deg pitch limit).  A cell is free when it is in bounds and farther from every obstacle than the clearance plus a
-margin that grows with the offset to ``SHIFT_MARGIN`` + ``CHORD_ALLOWANCE`` (the
-plan's own path, offset 0, is as good as the plan).  Dynamic programming finds
+deg pitch limit).  A cell is free when it is in bounds and farther from every
+obstacle than the clearance plus a margin that grows with the offset to
+``SHIFT_MARGIN`` + ``CHORD_ALLOWANCE`` (the plan's own path, offset 0, is as
+good as the plan).  Dynamic programming finds
 the offset profile from offset 0 at the first station to offset 0 over the last
 ``SHIFT_TAIL`` m (ending with the plan where it ends sooner: near the goal) that
 is shortest (each step's length on the offset curve, with the plan's curvature,
