@@ -156,8 +156,10 @@ class Replanner:
             current = repaired[1]
             remaining = find_conflict(current, t_now, checker, update.moving)
         if method is not None:
-            current = self._refined(call, current, t_now, update.moving)
-            remaining = find_conflict(current, t_now, checker, update.moving)
+            refined = self._refined(call, current, t_now, update.moving)
+            if refined is not current:       # (unrefined: its conflicts are known)
+                current, remaining = refined, find_conflict(refined, t_now, checker,
+                                                            update.moving)
         if method is not None and not self._check(call, current, t_now, static,
                                                   update.moving, remaining is not None):
             # never returned as a success: the methods' plan is dropped for the fallback

@@ -116,6 +116,25 @@ def test_static_obstacle_on_the_path_is_avoided_by_the_autopilot_detour(setting:
     _assert_repaired(raw, traj, result.trajectory, conflict.ls_t, [blocker])
 
 
+def test_a_wall_from_the_surface_is_passed_under_by_the_autopilot_detour(setting: tuple
+                                                                         ) -> None:
+    raw, problem, traj = setting
+    k = int(np.searchsorted(traj.t, 250.0))
+    psi = float(traj.states[k, 5])
+    # 400 m wide across the path, from the surface to 40 m (the plan flies at ~25 m):
+    # no way beside or over it within a detour's reach, only under it, 20 m down
+    wall = {"id": "wall", "type": "box", "center": [*traj.states[k, :2].tolist(), 20.0],
+            "size": [6.0, 400.0, 40.0], "yaw": psi}
+    update = ObstacleUpdate(static=(parse_obstacle(wall, "wall"),))
+    # seen at t = 150 s, about 145 m before it
+    result = Replanner(problem, budget=20.0, refine=False).replan(traj, 1, 150.0, update)
+    assert result.status is ReplanStatus.REPLANNED, result.tried
+    assert result.method is ReplanMethod.AUTOPILOT_DETOUR, result.tried
+    assert result.stats.flyability.passed
+    assert result.trajectory.states[:, 2].max() > 40.0 + raw["clearance"]
+    _assert_repaired(raw, traj, result.trajectory, result.stats.conflict.ls_t, [wall])
+
+
 def test_static_obstacle_on_the_path_is_avoided_by_method_1(setting: tuple) -> None:
     raw, problem, traj = setting
     blocker = _sphere_on_path(traj, 250.0, 15.0, "new1")
