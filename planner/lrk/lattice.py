@@ -38,6 +38,7 @@ from rksp.planner.lrk.shift import (
     SHIFT_SPACING,
     SHIFT_TAIL,
     Route,
+    offset_directions,
 )
 
 STATION_SPACING = 6.0    # m of path between stations
@@ -133,13 +134,9 @@ def lattice_route(plan: Trajectory, start: int, cp1: int, cp2: int,
     stations = np.arange(0.0, stop, STATION_SPACING)
     index = start + np.searchsorted(arc, stations)
     base = plan.states[index, :3]
-    if axis.name == "side":
-        heading = np.unwrap(plan.states[index, PSI])
-        normal = np.column_stack([-np.sin(heading), np.cos(heading), np.zeros_like(heading)])
-        curvature = np.gradient(heading, STATION_SPACING)
-    else:
-        normal = np.tile([0.0, 0.0, 1.0], (len(index), 1))
-        curvature = np.zeros(len(index))
+    normal = offset_directions(plan, index, axis.name)
+    curvature = (np.gradient(np.unwrap(plan.states[index, PSI]), STATION_SPACING)
+                 if axis.name == "side" else np.zeros(len(index)))
     offsets = np.arange(-axis.reach, axis.reach + 0.5 * axis.step, axis.step)
     free = _free_cells(checker, base, normal, offsets)
     pinned = np.r_[0, np.nonzero(stations >= stop - SHIFT_TAIL)[0]]

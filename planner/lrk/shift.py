@@ -59,6 +59,16 @@ class Route:
     axis: str
 
 
+def offset_directions(plan: Trajectory, index: np.ndarray, axis: str) -> np.ndarray:
+    """Unit directions (len(index), 3) in which the plan's samples ``index`` are shifted:
+    horizontal and square to the heading (``"side"``, positive to its left) or along +z
+    (``"depth"``, positive down)."""
+    if axis == "side":
+        heading = plan.states[index, PSI]
+        return np.column_stack([-np.sin(heading), np.cos(heading), np.zeros_like(heading)])
+    return np.tile([0.0, 0.0, 1.0], (len(index), 1))
+
+
 def _ramp_length(offset: float, axis: str, turn_radius: float) -> float:
     """m of path over which a ramp of ``offset`` m stays within the turn radius (a side
     shift's half cosine: peak curvature ~ pi^2 d / 2 L^2) or the slope ``DEPTH_SLOPE``
@@ -118,15 +128,14 @@ def shifted_routes(plan: Trajectory, first: int, start: int, cp1: int, cp2: int,
     are done with); ``checker`` holds the obstacles, clearance and bounds."""
     arc = arc_length(plan.states[first:, :3])
     span = (arc[cp1 - first] - SHIFT_HOLD, arc[cp2 - first] + SHIFT_HOLD)
-    heading = plan.states[first:, PSI]
-    side = np.column_stack([-np.sin(heading), np.cos(heading), np.zeros_like(heading)])
-    up = np.tile([0.0, 0.0, 1.0], (len(arc), 1))
+    samples = np.arange(first, len(plan.t))
+    directions = {axis: offset_directions(plan, samples, axis) for axis in ("side", "depth")}
     shifts = [(sign * d, "side") for d in HORIZONTAL_SHIFTS for sign in (1.0, -1.0)]
     shifts += [(sign * d, "depth") for d in VERTICAL_SHIFTS for sign in (-1.0, 1.0)]
     candidates = []
     for offset, axis in shifts:
         found = _candidate(plan, first, arc, float(arc[start - first]), span,
-                           side if axis == "side" else up, offset, axis,
+                           directions[axis], offset, axis,
                            _ramp_length(offset, axis, turn_radius))
         if found is not None:
             leave, path, factor, last = found
