@@ -280,14 +280,14 @@ def _distances(checker: ValidityChecker, positions: np.ndarray, clearance: float
     n = len(positions)
     anchors = np.unique(np.r_[np.arange(0, n, DISTANCE_STRIDE), n - 1])
     d = np.full(n, np.nan)
-    d[anchors] = [checker.distance(p) for p in positions[anchors]]
+    d[anchors] = checker.distances(positions[anchors])
     index = np.arange(n)
     left = anchors[np.searchsorted(anchors, index, side="right") - 1]
     right = anchors[np.searchsorted(anchors, index, side="left")]
     bound = np.maximum(*(d[a] - np.linalg.norm(positions - positions[a], axis=1)
                          for a in (left, right)))
     todo = np.nonzero(np.isnan(d) & (bound < max(float(np.min(d[anchors])), clearance)))[0]
-    d[todo] = [checker.distance(p) for p in positions[todo]]
+    d[todo] = checker.distances(positions[todo])
     return np.where(np.isnan(d), bound, d)
 
 

@@ -33,8 +33,12 @@ from dataclasses import dataclass
 import fcl
 import numpy as np
 
+from rksp.planner.core.primitive_distance import VECTOR_LIMIT, PrimitiveDistance
 from rksp.planner.core.scenario import Obstacle
 
+#: fewer points than this are asked of FCL one by one even on a small map (the array
+#: operations' fixed cost is about that of 8 FCL queries)
+FEW_POINTS = 8
 #: chord of the fine swept-path check (m)
 CHORD = 0.8
 #: chord of the coarse first pass (m)
@@ -103,6 +107,8 @@ class ValidityChecker:
         self._radius = self.clearance
         self._box = (tuple(self.bounds_min.tolist()), tuple(self.bounds_max.tolist()))
         self._probe = fcl.Sphere(max(self.clearance, 1e-9))   # shared by point queries
+        self._t = t
+        self._primitives: PrimitiveDistance | None = None
 
     def in_bounds(self, positions: np.ndarray) -> np.ndarray:
         """Boolean per position (N, 3): inside the bounds box."""
@@ -118,6 +124,17 @@ class ValidityChecker:
         data = fcl.DistanceData()
         self._manager.distance(probe, data, fcl.defaultDistanceCallback)
         return float(data.result.min_distance)
+
+    def distances(self, points: np.ndarray) -> np.ndarray:
+        """:meth:`distance` of each point (N, 3), m: by array operations on a map of at
+        most ``VECTOR_LIMIT`` obstacles (:mod:`rksp.planner.core.primitive_distance`),
+        else (or for fewer than ``FEW_POINTS`` points) by FCL point by point."""
+        points = np.asarray(points, dtype=float).reshape(-1, 3)
+        if len(self._objects) > VECTOR_LIMIT or len(points) < FEW_POINTS:
+            return np.array([self.distance(p) for p in points], dtype=float)
+        if self._primitives is None:
+            self._primitives = PrimitiveDistance.of(self.obstacles, self._t)
+        return self._primitives.distances(points)
 
     def nearest_obstacle(self, point: np.ndarray) -> str | None:
         """Id of the obstacle nearest to ``point`` (a linear scan: for messages only)."""

@@ -76,7 +76,7 @@ def smallest_distance(t: np.ndarray, positions: np.ndarray, checker: ValidityChe
     """Smallest distance (m) to any obstacle surface, static or moving at the sample's
     time, over every ``CLEARANCE_STRIDE``-th sample (None with no obstacles)."""
     probes = np.arange(0, len(t), CLEARANCE_STRIDE)
-    distances = [checker.distance(positions[i]) for i in probes] if checker.obstacles else []
+    distances = checker.distances(positions[probes]).tolist() if checker.obstacles else []
     distances += [float(space_time_gaps(t[probes], positions[probes], mo).min())
                   for mo in moving]
     return round(min(distances), 3) if distances else None

@@ -73,8 +73,7 @@ def _free_cells(checker: ValidityChecker, base: np.ndarray, normal: np.ndarray,
     free = checker.in_bounds(points.reshape(-1, 3)).reshape(n, k)
     coarse = np.unique(np.r_[np.arange(0, k, COARSE_EVERY), k - 1])
     d = np.full((n, k), np.nan)
-    for i in range(n):
-        d[i, coarse] = [checker.distance(p) for p in points[i, coarse]]
+    d[:, coarse] = checker.distances(points[:, coarse].reshape(-1, 3)).reshape(n, -1)
     # bounds on the rest from the nearest coarse cells (a distance is 1-Lipschitz)
     left = coarse[np.searchsorted(coarse, np.arange(k), side="right") - 1]
     right = coarse[np.minimum(np.searchsorted(coarse, np.arange(k)), len(coarse) - 1)]
@@ -83,8 +82,7 @@ def _free_cells(checker: ValidityChecker, base: np.ndarray, normal: np.ndarray,
     high = np.minimum(d[:, left] + gap_l, d[:, right] + gap_r)
     known = ~np.isnan(d)
     todo = ~known & free & (low <= need) & (high > need)
-    for i, j in zip(*np.nonzero(todo), strict=True):
-        d[i, j] = checker.distance(points[i, j])
+    d[todo] = checker.distances(points[todo])
     clear = np.where(np.isnan(d), low > need, d > need)
     return free & clear
 

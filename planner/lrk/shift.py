@@ -90,14 +90,13 @@ def _profile(s: np.ndarray, rise: tuple[float, float], fall: tuple[float, float]
 
 def _clear(checker: ValidityChecker, points: np.ndarray, factor: np.ndarray) -> bool:
     """The points are in bounds and farther from every obstacle than the clearance plus
-    ``CHORD_ALLOWANCE`` plus ``SHIFT_MARGIN`` times their shift factor; the most shifted
-    points are asked first (beside the conflict, where a route fails if it does).  The
+    ``CHORD_ALLOWANCE`` plus ``SHIFT_MARGIN`` times their shift factor.  The
     allowance holds on the unshifted parts too: without it there, ``bench.detour`` gave
     63 detours of 70 and p95 0.81 s instead of 67 and 67 ms (two runs each)."""
     if not checker.in_bounds(points).all():
         return False
     need = checker.clearance + SHIFT_MARGIN * factor + CHORD_ALLOWANCE
-    return all(checker.distance(points[i]) > need[i] for i in np.argsort(-factor, kind="stable"))
+    return bool((checker.distances(points) > need).all())
 
 
 def _candidate(plan: Trajectory, first: int, arc: np.ndarray, start_s: float,

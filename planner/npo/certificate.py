@@ -67,7 +67,7 @@ def _measure(problem: PlanningProblem, flight: TrackedFlight
     theta_rate, psi_rate = euler_rates(states[:, PHI], states[:, THETA], states[:, Q],
                                        states[:, R])
     checker = problem.checker
-    clearance = (min(checker.distance(x) for x in states[:, POSITION]) if checker.obstacles
+    clearance = (float(checker.distances(states[:, POSITION]).min()) if checker.obstacles
                  else None)
     fin_rate = np.abs(np.diff(flight.controls[:, :2], axis=0)).max() / (flight.t[1] - flight.t[0])
     pitch = float(np.abs(states[:, THETA]).max())
