@@ -78,6 +78,8 @@ class WorkerState:
     replanners: OrderedDict[str, Replanner] = field(default_factory=OrderedDict)
     warm_s: float | None = None
     events: Any = None
+    #: where a re-planning process leaves large answers (:mod:`rksp.service.pools`)
+    handoff: Path | None = None
     cancelled: Callable[[str], Callable[[], bool]] = field(
         default_factory=lambda: _flag_file_check(Path(".")))
 
@@ -86,13 +88,15 @@ _WORKER = WorkerState()
 
 
 def init_worker(data_dir: str, redis_url: str | None, ttl_s: float,
-                events: Any = None, node_counts: tuple[int, ...] = (), nice: int = 0) -> None:
-    """Process initialiser of the embedded pools: run ``nice`` steps nicer, open the
-    store, keep the progress queue, look for cancellation flags in ``data_dir``, and
-    warm the compiled model and the whole-plan solvers of ``node_counts`` shooting
-    intervals."""
+                events: Any = None, node_counts: tuple[int, ...] = (), nice: int = 0,
+                handoff: str | None = None) -> None:
+    """Process initialiser of the pools: run ``nice`` steps nicer, open the store, keep
+    the progress queue, look for cancellation flags in ``data_dir``, leave large
+    answers in ``handoff`` (a re-planning pool's), and warm the compiled model and the
+    whole-plan solvers of ``node_counts`` shooting intervals."""
     if nice:
         os.nice(nice)
+    _WORKER.handoff = None if handoff is None else Path(handoff)
     _WORKER.store = open_store(Path(data_dir), redis_url, ttl_s)
     _WORKER.events, _WORKER.cancelled = events, _flag_file_check(Path(data_dir))
     _WORKER.warm_s = warm_up(node_counts)

@@ -25,7 +25,9 @@ import dataclasses
 import hashlib
 import json
 import time
+import uuid
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from rksp.planner.core.deadline import Deadline
@@ -46,6 +48,9 @@ from rksp_client.types import ReplanRequest
 
 #: re-planners a worker keeps warm, most recently used first
 WARM_PROBLEMS = 8
+#: bytes of an answer above which it goes to the API process as a file (a pipe's
+#: capacity: one write and one read of the pool's pipe below it)
+HANDOFF_BYTES = 64 * 1024
 
 
 @dataclass(frozen=True)
@@ -53,13 +58,37 @@ class ReplanReply:
     """What the re-planning process hands the API process: the outcome, whether a
     refinement should follow, and the answer's JSON body (a
     :class:`~rksp_client.types.ReplanResponse`), serialised here once, so the API
-    process neither unpickles nor re-encodes thousands of samples on its event loop."""
+    process neither unpickles nor re-encodes thousands of samples on its event loop.
+    A large body travels as a file of the pool's hand-off directory (``body_file``;
+    :mod:`rksp.service.pools`), which :meth:`received` reads and deletes."""
 
     status: str
     refinement_follows: bool
     body: bytes
     #: the version the answer names (the repaired plan's, when one was stored)
     version: int = 0
+    body_file: str | None = None
+
+    def received(self) -> ReplanReply:
+        """This reply with its body in hand (its file read and deleted)."""
+        if self.body_file is None:
+            return self
+        path = Path(self.body_file)
+        try:
+            body = path.read_bytes()
+        finally:
+            path.unlink(missing_ok=True)
+        return dataclasses.replace(self, body=body, body_file=None)
+
+
+def _handed_off(reply: ReplanReply) -> ReplanReply:
+    """``reply`` with a body over ``HANDOFF_BYTES`` written to this process's hand-off
+    directory, if it has one."""
+    if _WORKER.handoff is None or len(reply.body) <= HANDOFF_BYTES:
+        return reply
+    path = _WORKER.handoff / f"{uuid.uuid4().hex}.json"
+    path.write_bytes(reply.body)
+    return dataclasses.replace(reply, body=b"", body_file=str(path))
 
 
 #: the plan options that shape the problem a re-planner solves (RKP's seed, the budget, the
@@ -186,7 +215,7 @@ def run_replan(owner: str, request: dict[str, Any], budget_s: float) -> ReplanRe
                and bool(record.options.get("refine", True)))
     stats = {**answer["stats"], "worker_ms": round(1000.0 * (time.perf_counter() - started), 2)}
     body = encode({**answer, "stats": stats, "refinement_follows": follows})
-    return ReplanReply(result.status.value, follows, body, int(answer["version"]))
+    return _handed_off(ReplanReply(result.status.value, follows, body, int(answer["version"])))
 
 
 def run_replan_refinement(owner: str, request: dict[str, Any], budget_s: float,

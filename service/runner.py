@@ -25,12 +25,13 @@ import multiprocessing
 import threading
 import time
 from collections.abc import Callable
-from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures import Future
 from dataclasses import dataclass
 from typing import Any, Protocol
 
 from rksp.service import jobs, replan_jobs
 from rksp.service.events import EventHub, cancel_flag
+from rksp.service.pools import ReplanPool, stop_pool, worker_pool
 from rksp.service.settings import Settings
 
 
@@ -121,7 +122,7 @@ class Runner:
         self.events = EventHub(queue)
         self._plans = worker_pool(settings, settings.workers, queue,
                                   settings.warm_node_counts, settings.planning_nice)
-        self._replans = worker_pool(settings, settings.replan_workers, queue)
+        self._replans = ReplanPool(settings, queue)
         self._jobs: dict[str, Job] = {}
         self._lock = threading.Lock()
         self.started_s = time.time()
@@ -129,8 +130,7 @@ class Runner:
     def warm(self) -> list[float]:
         """Start every worker process and wait for its warm-up; their warm-up times (s)."""
         futures = [self._plans.submit(jobs.worker_warm_s) for _ in range(self.settings.workers)]
-        futures += [self._replans.submit(jobs.worker_warm_s)
-                    for _ in range(self.settings.replan_workers)]
+        futures += self._replans.warm()
         return [f.result() or 0.0 for f in futures]
 
     def planning_workers(self) -> int:
@@ -200,7 +200,7 @@ class Runner:
                       budget_s: float) -> Future[replan_jobs.ReplanReply]:
         """Run a re-plan in the re-planning worker: the future of its answer (which
         raises the job's :class:`rksp.service.jobs.JobError`)."""
-        return self._replans.submit(replan_jobs.run_replan, owner, request, budget_s)
+        return self._replans.replan(owner, request, budget_s)
 
     def submit_replan_refinement(self, owner: str, request: dict[str, Any],
                                  budget_s: float, repaired: int) -> None:
@@ -230,36 +230,9 @@ class Runner:
     def close(self) -> None:
         """Stop the pools: queued jobs are cancelled, running ones end with their
         processes (terminated, killed after 5 s), so no worker outlives the server."""
-        for pool in (self._plans, self._replans):
-            stop_pool(pool)
+        stop_pool(self._plans)
+        self._replans.close()
         self.events.close()
-
-
-def worker_pool(settings: Settings, size: int, events: Any = None,
-                node_counts: tuple[int, ...] = (), nice: int = 0) -> ProcessPoolExecutor:
-    """``size`` spawned worker processes, each opening the store and warming up
-    (:func:`rksp.service.jobs.init_worker`: the model, and the whole-plan solvers of
-    ``node_counts`` intervals), ``nice`` steps nicer than the server; ``events``: their
-    progress queue."""
-    context = multiprocessing.get_context("spawn")
-    init_args = (str(settings.data_dir), settings.redis_url, settings.session_ttl_s, events,
-                 node_counts, nice)
-    return ProcessPoolExecutor(size, mp_context=context, initializer=jobs.init_worker,
-                               initargs=init_args)
-
-
-def stop_pool(pool: ProcessPoolExecutor) -> None:
-    """Stop a pool: queued jobs are cancelled, running ones end with their processes
-    (terminated, killed after 5 s), so no worker outlives the server."""
-    # the executor's own processes (its documented shutdown leaves busy ones running)
-    processes = list(getattr(pool, "_processes", {}).values())
-    pool.shutdown(wait=False, cancel_futures=True)
-    for process in processes:
-        process.terminate()
-    for process in processes:
-        process.join(timeout=5.0)
-        if process.is_alive():
-            process.kill()
 
 
 def view_of_future(future: Future[str]) -> JobView:

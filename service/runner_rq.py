@@ -39,8 +39,9 @@ from rq import Queue, Worker
 from rq.job import Job, JobStatus
 from rq.registry import StartedJobRegistry
 
-from rksp.service import jobs, replan_jobs
+from rksp.service import replan_jobs
 from rksp.service.events_redis import RedisEventHub, cancel_key
+from rksp.service.pools import ReplanPool
 from rksp.service.runner import (
     CANCELLED,
     FAILED,
@@ -50,8 +51,6 @@ from rksp.service.runner import (
     JobView,
     QueueFullError,
     budget_of,
-    stop_pool,
-    worker_pool,
 )
 from rksp.service.settings import Settings
 from rksp.service.store import SessionStore, open_store
@@ -97,7 +96,7 @@ class RQRunner:
         self._mine: set[str] = set()          # plans this replica queued, not yet told
         self._lock = threading.Lock()
         self._stop = threading.Event()
-        self._replans = worker_pool(settings, settings.replan_workers)
+        self._replans = ReplanPool(settings)
         self._watchdog = threading.Thread(target=self._watch, name="rksp-watchdog",
                                           daemon=True)
         self._watchdog.start()
@@ -105,9 +104,7 @@ class RQRunner:
     def warm(self) -> list[float]:
         """Warm this replica's re-planning processes; their warm-up times (s).  The plan
         workers warm themselves (``rksp worker``)."""
-        futures = [self._replans.submit(jobs.worker_warm_s)
-                   for _ in range(self.settings.replan_workers)]
-        return [f.result() or 0.0 for f in futures]
+        return [f.result() or 0.0 for f in self._replans.warm()]
 
     def planning_workers(self) -> int:
         """The ``rksp worker`` processes registered on the plan queue now."""
@@ -195,7 +192,7 @@ class RQRunner:
     def submit_replan(self, owner: str, request: dict[str, Any],
                       budget_s: float) -> Future[replan_jobs.ReplanReply]:
         """Run a re-plan in this replica's warm re-planning process."""
-        return self._replans.submit(replan_jobs.run_replan, owner, request, budget_s)
+        return self._replans.replan(owner, request, budget_s)
 
     def submit_replan_refinement(self, owner: str, request: dict[str, Any],
                                  budget_s: float, repaired: int) -> None:
@@ -271,7 +268,7 @@ class RQRunner:
         """Stop the watchdog and the re-planning process."""
         self._stop.set()
         self._watchdog.join(timeout=5.0)
-        stop_pool(self._replans)
+        self._replans.close()
         self.store.close()
         self.redis.close()
 
