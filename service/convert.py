@@ -42,6 +42,7 @@ from rksp.planner.core.trajectory import Trajectory, json_value
 from rksp.planner.core.validity import MovingObstacle
 from rksp.planner.lrk.update import ObstacleUpdate, ReplanResult
 from rksp.planner.pipeline import PlanResult
+from rksp.service.wire_json import finite_samples
 from rksp_client.types import Plan, PlanRequest, ReplanRequest, ReplanResponse, Scenario
 
 #: the fields of a re-plan request that change obstacles (a session's change set)
@@ -238,10 +239,7 @@ def replan_answer(plan_id: str, result: ReplanResult, start_t: float) -> dict[st
         first = max(int(np.searchsorted(tr.t, start_t, side="right")) - 1, 0)
         water = None if tr.velocity_water is None else tr.velocity_water[first:]
         ahead = Trajectory(tr.t[first:], tr.states[first:], tr.controls[first:], water)
-        if not all(np.isfinite(a).all() for a in (ahead.t, ahead.states, ahead.controls,
-                                                   ahead.water_velocity)):
-            raise ValueError(f"the re-planned plan of {plan_id!r} holds a non-finite number")
-        section = ahead.to_samples()
+        section = finite_samples(ahead, f"the re-planned plan of {plan_id!r}")
         section_from_t = section[0]["t"]
     return {"plan_id": plan_id, "version": result.version, "status": result.status.value,
             "method": None if result.method is None else result.method.value,

@@ -30,7 +30,7 @@ from rksp.service.errors import ApiError
 from rksp.service.jobs import JobError, cancelled_record
 from rksp.service.runner import JobView, QueueFullError
 from rksp.service.store import PlanRecord
-from rksp.service.wire_json import encode
+from rksp.service.wire_json import encode, finite_samples
 from rksp_client.types import (
     ErrorBody,
     Plan,
@@ -52,7 +52,8 @@ def plan_body(record: PlanRecord) -> dict[str, Any]:
     """A stored version as the wire's :class:`Plan`."""
     return {"plan_id": record.plan_id, "version": record.version, "status": record.status,
             "refinement": record.refinement, "message": record.message,
-            "trajectory": record.trajectory.to_samples(), "waypoints": record.waypoints,
+            "trajectory": finite_samples(record.trajectory, f"plan {record.plan_id!r}"),
+            "waypoints": record.waypoints,
             "stats": record.stats}
 
 
