@@ -60,7 +60,7 @@ def test_a_re_plan_through_the_pool_arrives_whole_and_leaves_no_file(
     settings, ahead = planned
     pool = ReplanPool(settings)
     try:
-        assert [f.result(timeout=120) for f in pool.warm()][0] is not None
+        assert all(f.result(timeout=120) is not None for f in pool.warm())
         sphere = {"id": "s", "type": "sphere", "center": ahead.tolist(), "radius": 10.0}
         request = {"plan_id": "p", "version": 1, "t": 60.0, "add": [sphere]}
         reply = pool.replan("o", request, 2.0).result(timeout=60)
