@@ -149,6 +149,15 @@ class ValidityChecker:
         result = fcl.DistanceResult()
         return float(fcl.distance(obj, probe, fcl.DistanceRequest(), result))
 
+    def points_valid(self, points: np.ndarray) -> np.ndarray:
+        """:meth:`point_valid` of each point (N, 3): inside the bounds and farther than
+        ``clearance`` from every obstacle (by :meth:`distances`)."""
+        points = np.asarray(points, dtype=float).reshape(-1, 3)
+        inside = self.in_bounds(points)
+        if not self._objects or not inside.any():
+            return inside
+        return inside & (self.distances(points) > self.clearance)
+
     def point_valid(self, point: np.ndarray) -> bool:
         """Inside the bounds and farther than ``clearance`` from every obstacle."""
         x, y, z = (float(v) for v in point[:3])
@@ -184,6 +193,8 @@ class ValidityChecker:
                                                  fcl.Transform(0.5 * (low + high)))):
             return limit
         coarse = _checkpoints(checked, COARSE_CHORD)
+        if len(coarse) >= FEW_POINTS and len(self._objects) <= VECTOR_LIMIT:
+            return self._lipschitz_prefix(checked, coarse)
         for (a, b), capsule in zip(itertools.pairwise(coarse), self._capsules(checked, coarse),
                                    strict=True):
             if not self._touches(capsule):
@@ -193,6 +204,24 @@ class ValidityChecker:
             if hit is not None:
                 return hit + 1
         return limit
+
+    def _lipschitz_prefix(self, positions: np.ndarray, marks: np.ndarray) -> int:
+        """:meth:`valid_prefix` of a long path on a small map: the exact distances at the
+        coarse marks clear a piece of arc length ``A`` between marks ``a`` and ``b``
+        wherever ``(d(a) + d(b) - A) / 2``, less the sagitta bound, exceeds the clearance
+        (a distance is 1-Lipschitz, and no point of the piece is farther along it from
+        both ends); only the other pieces are checked by fine capsules."""
+        steps = np.linalg.norm(np.diff(positions, axis=0), axis=1)
+        arc = np.concatenate([[0.0], np.cumsum(steps)])[marks]
+        d = self.distances(positions[marks])
+        sagitta = float(steps.max()) ** 2 / (8.0 * MIN_TURN_RADIUS)
+        clear = 0.5 * (d[:-1] + d[1:] - np.diff(arc)) - sagitta > self.clearance
+        for k in np.nonzero(~clear)[0]:
+            a, b = int(marks[k]), int(marks[k + 1])
+            hit = self._first_touch(positions, a + _checkpoints(positions[a:b + 1], CHORD))
+            if hit is not None:
+                return hit + 1
+        return len(positions)
 
     def _capsules(self, positions: np.ndarray, marks: np.ndarray) -> list[fcl.CollisionObject]:
         deviation = _chord_deviation(positions, marks)

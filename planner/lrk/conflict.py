@@ -47,15 +47,17 @@ def _static_conflict(positions: np.ndarray, checker: ValidityChecker) -> tuple[i
     prefix = checker.valid_prefix(positions)
     if prefix >= len(positions):
         return None
-    first = last = max(prefix - 1, 0)
-    clear = 0
-    for i in range(first + PROBE_STRIDE, len(positions), PROBE_STRIDE):
-        if checker.point_valid(positions[i]):
-            clear += PROBE_STRIDE
-            if clear >= CLEAR_RUN:
-                break
-        else:
-            last, clear = i, 0
+    first = max(prefix - 1, 0)
+    probes = np.arange(first + PROBE_STRIDE, len(positions), PROBE_STRIDE)
+    if not len(probes):
+        return first, min(first + PROBE_STRIDE - 1, len(positions) - 1)
+    valid = checker.points_valid(positions[probes])
+    # the conflict ends at the last invalid probe before the first CLEAR_RUN clear samples
+    run = CLEAR_RUN // PROBE_STRIDE
+    runs = np.convolve(valid.astype(int), np.ones(run, dtype=int), mode="valid")
+    ends = np.nonzero(runs == run)[0]
+    invalid = np.nonzero(~valid[:ends[0] if len(ends) else len(valid)])[0]
+    last = int(probes[invalid[-1]]) if len(invalid) else first
     return first, min(last + PROBE_STRIDE - 1, len(positions) - 1)
 
 

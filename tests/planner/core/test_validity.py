@@ -66,3 +66,47 @@ def test_point_distance_and_nearest() -> None:
     assert checker.nearest_obstacle(np.array([7.0, 0, 0])) == "b"
     assert checker.point_valid(np.array([5.0, 0, 0]))
     assert not checker.point_valid(np.array([8.5, 0, 0]))
+
+
+def _random_map(rng: np.random.Generator, count: int = 12) -> list:
+    from rksp.planner.core.scenario import Obstacle
+    obstacles = []
+    for i in range(count):
+        centre = rng.uniform(-60.0, 60.0, 3)
+        if i % 3 == 0:
+            obstacles.append(Obstacle(f"s{i}", "sphere", centre, radius=rng.uniform(1, 8)))
+        elif i % 3 == 1:
+            obstacles.append(Obstacle(f"b{i}", "box", centre, size=rng.uniform(1, 12, 3),
+                                      yaw=rng.uniform(-3.0, 3.0)))
+        else:
+            obstacles.append(Obstacle(f"c{i}", "cylinder", centre, radius=rng.uniform(1, 6),
+                                      height=rng.uniform(2, 20)))
+    return obstacles
+
+
+def test_long_paths_on_small_maps_get_the_same_prefix_by_distances_as_by_capsules(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """The small-map pass (distances at the coarse marks, 1-Lipschitz) and the coarse FCL
+    capsules find the same first invalid sample on smooth random paths."""
+    import rksp.planner.core.validity as validity
+    rng = np.random.default_rng(0)
+    conflicts = 0
+    for _ in range(60):
+        checker = ValidityChecker(_random_map(rng, 40), 1.5, *BOUNDS)
+        heading = np.cumsum(rng.normal(0.0, 0.03, 800)) + rng.uniform(0.0, 2 * np.pi)
+        climb = np.clip(np.cumsum(rng.normal(0.0, 0.002, 800)), -0.3, 0.3)
+        steps = 0.15 * np.column_stack([np.cos(heading), np.sin(heading), climb])
+        path = rng.uniform(-50.0, 50.0, 3) + np.cumsum(steps, axis=0)
+        by_distances = checker.valid_prefix(path)
+        with monkeypatch.context() as patch:
+            patch.setattr(validity, "VECTOR_LIMIT", -1)     # every map "large": capsules
+            assert checker.valid_prefix(path) == by_distances
+        conflicts += by_distances < len(path)
+    assert 10 <= conflicts <= 50                            # both kinds of path were asked
+
+
+def test_points_valid_is_point_valid_for_each_point() -> None:
+    rng = np.random.default_rng(3)
+    checker = ValidityChecker(_random_map(rng), 2.0, np.full(3, -55.0), np.full(3, 55.0))
+    points = rng.uniform(-60.0, 60.0, (400, 3))
+    assert checker.points_valid(points).tolist() == [checker.point_valid(p) for p in points]
