@@ -12,13 +12,15 @@ from __future__ import annotations
 
 import hashlib
 import time
-from collections.abc import AsyncIterator, Awaitable, Callable
+from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from dataclasses import dataclass
 from typing import Annotated
 
-from fastapi import Depends, FastAPI, Request, Response
+from fastapi import Depends, FastAPI, Request
 from fastapi.concurrency import run_in_threadpool
+from starlette.datastructures import MutableHeaders
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from rksp.service.errors import (
     ApiError,
@@ -92,28 +94,53 @@ def create_app(settings: Settings) -> FastAPI:
                   description="Kinodynamic trajectory planning for AUVs: plan, then re-plan"
                   " around what the sonar sees (RKSP: RKP + NPO + LRK).")
     install_handlers(app)
-    app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
     metrics = Metrics()
-
-    @app.middleware("http")
-    async def limits(request: Request,
-                     call_next: Callable[[Request], Awaitable[Response]]) -> Response:
-        rid = request_id(request)
-        started = time.perf_counter()
-        length = request.headers.get("content-length")
-        if length is not None and length.isdigit() and int(length) > settings.max_body_bytes:
-            response: Response = error_response(
-                request, 413, "PAYLOAD_TOO_LARGE", f"the body is {int(length)} bytes; at most"
-                f" {settings.max_body_bytes} are accepted", "body")
-        else:
-            response = await call_next(request)
-        response.headers["X-Request-ID"] = rid
-        route = request.scope.get("route")
-        metrics.observe_request(getattr(route, "path", "unmatched"), request.method,
-                                response.status_code, time.perf_counter() - started)
-        return response
+    app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
+    app.add_middleware(RequestMetrics, metrics=metrics, max_bytes=settings.max_body_bytes)
 
     from rksp.service.routes import router
 
     app.include_router(router)
     return app
+
+
+class RequestMetrics:
+    """ASGI middleware (outermost): every response carries the request's id
+    (``X-Request-ID``); a body whose ``Content-Length`` is over ``max_bytes`` is refused
+    413 before it is read; each request's latency is observed by route, method and
+    status.  A plain ASGI wrapper, not Starlette's ``BaseHTTPMiddleware`` (which runs
+    every request's handler in a task of its own and its body through a stream)."""
+
+    def __init__(self, app: ASGIApp, metrics: Metrics, max_bytes: int) -> None:
+        self.app, self.metrics, self.max_bytes = app, metrics, max_bytes
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        request = Request(scope)
+        rid = request_id(request)
+        started = time.perf_counter()
+        status = 500
+
+        async def send_with_id(message: Message) -> None:
+            nonlocal status
+            if message["type"] == "http.response.start":
+                status = int(message["status"])
+                headers = MutableHeaders(scope=message)
+                headers["X-Request-ID"] = rid
+            await send(message)
+
+        length = request.headers.get("content-length")
+        try:
+            if length is not None and length.isdigit() and int(length) > self.max_bytes:
+                refusal = error_response(request, 413, "PAYLOAD_TOO_LARGE",
+                                         f"the body is {int(length)} bytes; at most"
+                                         f" {self.max_bytes} are accepted", "body")
+                await refusal(scope, receive, send_with_id)
+            else:
+                await self.app(scope, receive, send_with_id)
+        finally:
+            route = scope.get("route")
+            self.metrics.observe_request(getattr(route, "path", "unmatched"), scope["method"],
+                                         status, time.perf_counter() - started)
