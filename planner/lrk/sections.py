@@ -175,7 +175,7 @@ class SectionBuilder:
         if first_conflict(new.t[ls:joined + 1], new.states[ls:joined + 1, :3], moving,
                           self.problem.scenario.clearance):
             return Rejection("the way back onto the plan meets a moving obstacle")
-        return self.unflyable(new, t0, duration)
+        return self.unflyable(new, t0, duration, joined)
 
     def approach(self, section: Trajectory, plan: Trajectory, resume: int,
                  static: list[Obstacle]) -> Iterator[tuple[Trajectory, int]]:
@@ -241,14 +241,19 @@ class SectionBuilder:
         tail = Trajectory(rest.t[k:], rest.states[k:], rest.controls[k:])
         return self.splice(base, ls, [section, head, tail]), ls + len(section.t) - 1 + k
 
-    def unflyable(self, plan: Trajectory, t0: float, duration: float) -> Rejection | None:
+    def unflyable(self, plan: Trajectory, t0: float, duration: float,
+                  joined: int | None = None) -> Rejection | None:
         """Why the part of a spliced ``plan`` that is new is not flyable (None when it is):
         the flyability check from the sample before the section (starting at ``t0`` s and
-        lasting ``duration`` s) to ``JOIN_TIME`` + ``JOIN_MARGIN`` s past its end, which
-        covers the way back onto the old plan; after that the plan is the old one, to
-        about a micrometre."""
+        lasting ``duration`` s) to ``JOIN_MARGIN`` s past the sample ``joined`` where a
+        tracked flight is back on the old plan (by default: past the longest join,
+        ``JOIN_TIME`` s after the section), which covers the way back onto it; after that
+        the plan is the old one, to about a micrometre.  (The plan a call returns is
+        checked whole.)"""
         first = max(int(np.searchsorted(plan.t, t0)) - 1, 0)
-        last = int(np.searchsorted(plan.t, t0 + duration + JOIN_TIME + JOIN_MARGIN))
+        end = (t0 + duration + JOIN_TIME if joined is None
+               else float(plan.t[min(joined, len(plan.t) - 1)]))
+        last = int(np.searchsorted(plan.t, end + JOIN_MARGIN))
         window = Trajectory(plan.t[first:last + 1], plan.states[first:last + 1],
                             plan.controls[first:last + 1])
         before = plan.controls[first - 1] if first > 0 else None
