@@ -23,6 +23,7 @@ from typing import Annotated, Any
 from fastapi import APIRouter, Header, Query
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import JSONResponse, PlainTextResponse, Response, StreamingResponse
+from starlette.background import BackgroundTask
 
 from rksp.service.app import Owner, ServiceState, State
 from rksp.service.convert import scenario_dict
@@ -205,13 +206,14 @@ async def post_replan(body: ReplanRequest, state: State,
     except JobError as err:
         raise ApiError(JOB_ERRORS.get(err.code, 422), err.code, err.message, err.field) from None
     state.metrics.replans.labels(reply.status).inc()
-    if reply.refinement_follows:
-        # the repaired plan is answered now; its refinement becomes the next version
-        await run_in_threadpool(state.runner.submit_replan_refinement, owner,
+    # the repaired plan is answered now; its refinement, queued once the answer is sent
+    # (a thread's work with the scale-out runner, which queues through Redis), becomes
+    # the next version
+    refinement = BackgroundTask(state.runner.submit_replan_refinement, owner,
                                 body.model_dump(),
                                 max(REFINE_BUDGET_S, state.settings.replan_budget_s),
-                                reply.version)
-    return Response(reply.body, media_type="application/json")
+                                reply.version) if reply.refinement_follows else None
+    return Response(reply.body, media_type="application/json", background=refinement)
 
 
 @router.get("/livez")
