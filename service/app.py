@@ -74,13 +74,19 @@ State = Annotated[ServiceState, Depends(state_of)]
 Owner = Annotated[str, Depends(owner_of)]
 
 
+#: s between the API process's checkpoints of the embedded store (the re-planning
+#: processes leave them to others: :mod:`rksp.service.store_sqlite`)
+CHECKPOINT_EVERY_S = 1.0
+
+
 def create_app(settings: Settings) -> FastAPI:
     """The service application for ``settings`` (see :mod:`rksp.service.settings`)."""
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         settings.data_dir.mkdir(parents=True, exist_ok=True)
-        store = open_store(settings.data_dir, settings.redis_url, settings.session_ttl_s)
+        store = open_store(settings.data_dir, settings.redis_url, settings.session_ttl_s,
+                           checkpoint_every_s=CHECKPOINT_EVERY_S)
         runner = open_runner(settings, lambda status: metrics.plans.labels(status).inc())
         warm = await run_in_threadpool(runner.warm)
         app.state.rksp = ServiceState(settings, store, runner, warm, metrics)

@@ -89,15 +89,17 @@ _WORKER = WorkerState()
 
 def init_worker(data_dir: str, redis_url: str | None, ttl_s: float,
                 events: Any = None, node_counts: tuple[int, ...] = (), nice: int = 0,
-                handoff: str | None = None) -> None:
+                handoff: str | None = None, auto_checkpoint: bool = True) -> None:
     """Process initialiser of the pools: run ``nice`` steps nicer, open the store, keep
     the progress queue, look for cancellation flags in ``data_dir``, leave large
     answers in ``handoff`` (a re-planning pool's), and warm the compiled model and the
-    whole-plan solvers of ``node_counts`` shooting intervals."""
+    whole-plan solvers of ``node_counts`` shooting intervals; ``auto_checkpoint``: the
+    embedded store's (off in the re-planning processes, :mod:`rksp.service.store_sqlite`)."""
     if nice:
         os.nice(nice)
     _WORKER.handoff = None if handoff is None else Path(handoff)
-    _WORKER.store = open_store(Path(data_dir), redis_url, ttl_s)
+    _WORKER.store = open_store(Path(data_dir), redis_url, ttl_s,
+                               auto_checkpoint=auto_checkpoint)
     _WORKER.events, _WORKER.cancelled = events, _flag_file_check(Path(data_dir))
     _WORKER.warm_s = warm_up(node_counts)
 

@@ -313,7 +313,8 @@ def check_record(plan_id: str, version: int, record: PlanRecord) -> None:
 
 
 def open_store(data_dir: Path, redis_url: str | None, ttl_s: float,
-               keep_versions: int = DEFAULT_KEEP_VERSIONS) -> SessionStore:
+               keep_versions: int = DEFAULT_KEEP_VERSIONS, auto_checkpoint: bool = True,
+               checkpoint_every_s: float | None = None) -> SessionStore:
     """The service's session store.
 
     Parameters
@@ -327,6 +328,9 @@ def open_store(data_dir: Path, redis_url: str | None, ttl_s: float,
         Seconds a plan lives after its last write (both stores), > 0.
     keep_versions : int
         Versions kept per plan.
+    auto_checkpoint, checkpoint_every_s
+        The embedded store's checkpoints (:class:`rksp.service.store_sqlite.SQLiteStore`);
+        unused with Redis.
     """
     if redis_url:
         from rksp.service.store_redis import RedisStore
@@ -334,4 +338,5 @@ def open_store(data_dir: Path, redis_url: str | None, ttl_s: float,
     from rksp.service.store_sqlite import SQLiteStore
     data_dir.mkdir(parents=True, exist_ok=True)
     return SQLiteStore(data_dir / "sessions.sqlite3", keep_versions=keep_versions,
-                       ttl_s=ttl_s)
+                       ttl_s=ttl_s, auto_checkpoint=auto_checkpoint,
+                       checkpoint_every_s=checkpoint_every_s)

@@ -15,6 +15,14 @@ first's version.  Within a process the store holds one connection behind a lock
 (records are encoded and decoded outside it).  ``synchronous=NORMAL``: a
 committed write survives a crash of the process, the last ones may be lost on a
 power cut.
+
+Checkpoints: SQLite copies the write-ahead log into the database file on the
+commit that takes the log past 1,000 pages, about every tenth re-plan, which
+then took 17-19 ms instead of 4-5.  The service's re-planning processes open
+the store with ``auto_checkpoint=False`` and leave that copy to the other
+processes' commits and to the API process, whose store checkpoints every
+``checkpoint_every_s`` in a thread of its own (a passive checkpoint: it
+neither waits for nor blocks a writer).
 """
 
 from __future__ import annotations
@@ -60,10 +68,18 @@ class SQLiteStore:
         read as absent and are purged by the next :meth:`create`.
     timeout_s : float
         How long a write waits for another process's write lock, s.
+    auto_checkpoint : bool
+        Checkpoint on this connection's commits (SQLite's default); False leaves it to
+        other connections (see the module docstring).
+    checkpoint_every_s : float or None
+        Also checkpoint this often (s) in a thread of this store's, on a connection
+        of its own, until :meth:`close`.
     """
 
     def __init__(self, path: Path | str, keep_versions: int = DEFAULT_KEEP_VERSIONS,
-                 ttl_s: float | None = None, timeout_s: float = 30.0) -> None:
+                 ttl_s: float | None = None, timeout_s: float = 30.0,
+                 auto_checkpoint: bool = True,
+                 checkpoint_every_s: float | None = None) -> None:
         if keep_versions < 1:
             raise ValueError(f"keep_versions must be >= 1, got {keep_versions}")
         if ttl_s is not None and ttl_s <= 0:
@@ -78,6 +94,27 @@ class SQLiteStore:
         self._db.execute("PRAGMA synchronous=NORMAL")
         for statement in _SCHEMA:
             self._db.execute(statement)
+        if not auto_checkpoint:
+            self._db.execute("PRAGMA wal_autocheckpoint=0")
+        self._closing = threading.Event()
+        self._checkpoints: threading.Thread | None = None
+        if checkpoint_every_s is not None:
+            self._checkpoints = threading.Thread(
+                target=self._checkpoint_every, args=(checkpoint_every_s,),
+                name="rksp-wal-checkpoint", daemon=True)
+            self._checkpoints.start()
+
+    def _checkpoint_every(self, every_s: float) -> None:
+        db = sqlite3.connect(self.path, timeout=1.0, isolation_level=None,
+                             check_same_thread=False)
+        try:
+            while not self._closing.wait(every_s):
+                try:
+                    db.execute("PRAGMA wal_checkpoint(PASSIVE)").fetchone()
+                except sqlite3.Error:
+                    continue            # busy or gone for a moment: the next round
+        finally:
+            db.close()
 
     def _cutoff(self, now: float) -> float:
         """Rows written before this epoch second are expired."""
@@ -193,6 +230,9 @@ class SQLiteStore:
         return True
 
     def close(self) -> None:
-        """Close the connection."""
+        """Close the connection (and stop the checkpoint thread)."""
+        self._closing.set()
+        if self._checkpoints is not None:
+            self._checkpoints.join(timeout=5.0)
         with self._lock:
             self._db.close()

@@ -325,3 +325,26 @@ def test_open_store_picks_the_backend(tmp_path: Path, redis_db: str) -> None:
     assert not (tmp_path / "unused").exists()
     with_no_server = open_store(tmp_path, "redis://127.0.0.1:1/13", ttl_s=60.0)
     assert not with_no_server.ping()
+
+
+def test_a_store_without_auto_checkpoints_leaves_the_log_to_a_checkpointing_one(
+        tmp_path: Path) -> None:
+    path = tmp_path / "s.sqlite3"
+    writer = SQLiteStore(path, auto_checkpoint=False)
+    assert writer._db.execute("PRAGMA wal_autocheckpoint").fetchone() == (0,)
+    for k in range(30):                     # ~1,900 pages of log: past SQLite's 1,000
+        writer.create(record(plan_id=f"p{k}", n=3000))
+    # nothing copied into the database file yet (SQLite would have at 4 MB of log)
+    assert (tmp_path / "s.sqlite3-wal").stat().st_size > 4_000_000
+    assert path.stat().st_size < 100_000
+    keeper = SQLiteStore(path, checkpoint_every_s=0.05)
+    try:
+        deadline = time.monotonic() + 10.0
+        while path.stat().st_size < 4_000_000 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert path.stat().st_size > 4_000_000   # the keeper's thread copied the log
+        assert writer.get("p29") is not None and keeper.get("p0") is not None
+    finally:
+        keeper.close()
+        writer.close()
+    assert keeper._checkpoints is not None and not keeper._checkpoints.is_alive()
