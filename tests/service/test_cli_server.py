@@ -78,7 +78,10 @@ def test_the_progress_follows_the_server_sent_events(server: Server,
     screen = io.StringIO()
     monkeypatch.setattr(cli_plan, "stderr_console",
                         lambda quiet: Console(file=screen, force_terminal=True, width=120))
-    result = served(server, "plan", "narrow-passage", "--no-refine")   # RKP: about 1 s
+    # RKP reports its tree every 0.5 s; seed 0's tree was at times done before its first
+    # report (one run in six failed here, before and after this session's changes);
+    # seed 2's takes longer (the test: 5 s instead of 3)
+    result = served(server, "plan", "narrow-passage", "--no-refine", "--seed", "2")
     assert result.exit_code == 0, result.output
     shown = screen.getvalue()
     assert "RKP:" in shown and "vertices" in shown and "m to the goal" in shown, shown[-500:]
