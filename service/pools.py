@@ -2,10 +2,10 @@
 
 Both runners (:mod:`rksp.service.runner`, :mod:`rksp.service.runner_rq`) keep a
 pool of warm re-planning processes next to the API (latency decides where
-re-plans run).  A re-plan's answer is 1-2 MB of JSON; through the pool's
-result pipe it took 10-16 ms to reach the API process (pickled, in 64 kB
-pieces, each a wake-up of the pool's manager thread), against 0.3 ms
-through a file in memory.  So :class:`ReplanPool` gives its processes a
+re-plans run).  A re-plan's answer is 1-2 MB of JSON; from the end of its
+encoding to the route's wake-up it took 10-16 ms through the pool's result
+pipe, 8-9 ms through a file in memory (timestamps in both processes, one
+vehicle; a pipe carries 64 kB at a time).  So :class:`ReplanPool` gives its processes a
 directory of its own (in ``/dev/shm`` where there is one, else in the data
 directory), a process writes a large answer there
 (:func:`rksp.service.replan_jobs.run_replan`), and the pool's manager

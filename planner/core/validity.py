@@ -209,8 +209,9 @@ class ValidityChecker:
         """:meth:`valid_prefix` of a long path on a small map: the exact distances at the
         coarse marks clear a piece of arc length ``A`` between marks ``a`` and ``b``
         wherever ``(d(a) + d(b) - A) / 2``, less the sagitta bound, exceeds the clearance
-        (a distance is 1-Lipschitz, and no point of the piece is farther along it from
-        both ends); only the other pieces are checked by fine capsules."""
+        (a distance is 1-Lipschitz: a point ``s`` m of arc from ``a`` has
+        ``d >= max(d(a) - s, d(b) - (A - s)) >= (d(a) + d(b) - A) / 2``); only the other
+        pieces are checked by fine capsules."""
         steps = np.linalg.norm(np.diff(positions, axis=0), axis=1)
         arc = np.concatenate([[0.0], np.cumsum(steps)])[marks]
         d = self.distances(positions[marks])
