@@ -7,21 +7,32 @@ autopilot flies one in a single simulation.  The section leaves the plan
 ``DETOUR_RUNUP`` m of path before CP1 (at LS if that is later), bumpless, and
 the rate- and pitch-limited line-of-sight autopilot flies it through a route's
 waypoints until it is within ``DETOUR_CAPTURE`` m and ``DETOUR_HEADING`` rad of
-the plan at the route's end.  The routes, in turn (at most ``DETOUR_FLIGHTS``
-flown):
+the plan at the route's end.  The routes (at most ``DETOUR_FLIGHTS`` flown):
 
+- the plan's path shifted aside, up or down, shortest first
+  (:mod:`rksp.planner.lrk.shift`): where obstacles have piled up beside the
+  plan, these follow its bends;
 - past one side's chain of detour points
   (:func:`rksp.planner.lrk.conflict.detour_points`), sides shortest first: along
   the plan's path (points every ``DETOUR_SPACING`` m) until ``DETOUR_LEAD`` m
   before CP1, past the chain, then along the plan's path from LG for
-  ``DETOUR_ALONG`` m (first those whose line from the chain on runs into no
-  obstacle, the others after a few shifted routes);
-- the plan's path shifted aside, up or down, shortest first
-  (:mod:`rksp.planner.lrk.shift`): where obstacles have piled up beside the
-  plan, these follow its bends;
+  ``DETOUR_ALONG`` m;
 - the lattice routes (:mod:`rksp.planner.lrk.lattice`): beside the conflict,
   through a gap; then under or over it, leaving the plan at LS (a descent
   within the pitch limit needs the path's length).
+
+They are flown in this order: the first ``SHIFTS_FIRST`` shifted routes; the
+chain routes whose line (from where the detour leaves the plan, through the
+chain and back, a point every ``LINE_SPACING`` m) runs into no obstacle; the
+other chain routes (a flight cuts the line's corners, and may pass what the
+line meets); the other shifted routes; the lattice routes.  On the service
+bench's pattern (``run_replan`` in process, open-water seeds 1-4, 8 rounds),
+flying the clear chain routes first failed 75 flights in 32 calls (they
+often flew into an older sphere), against 17 with the shifted routes first;
+``bench.detour`` gave 67 and 70 of 70.  (The line used to be checked as it
+was, its points tens of metres apart, which a validity checker takes for a
+flight's samples with an arc of up to 100 m between them: every chain was
+"blocked", and the shifted routes came first in fact.)
 
 A flight counts if it keeps clear of the static obstacles and, at each
 sample's time, of the moving ones.  Every state is simulated, so it is
@@ -32,6 +43,7 @@ joins a local tree's section, with the same checks.
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Iterator, Sequence
 
 import numpy as np
@@ -55,7 +67,8 @@ DETOUR_CAPTURE = 8.0     # m, how near the plan a detour's end must come
 DETOUR_HEADING = 0.35    # rad, how near the plan's heading there
 DETOUR_STRETCH = 1.6     # a detour may take this many times its route's length
 DETOUR_FLIGHTS = 12      # routes flown at most in one call
-SHIFTS_FIRST = 3         # shifted routes tried before the chains whose line meets an obstacle
+SHIFTS_FIRST = 3         # shifted routes tried before any chain route
+LINE_SPACING = 1.0       # m between the points of a chain route's line when it is checked
 
 
 def _departure(plan: Trajectory, ls: int, cp1: int) -> tuple[int, np.ndarray]:
@@ -76,15 +89,23 @@ def _return(plan: Trajectory, lg: int) -> np.ndarray:
     return np.minimum(marks, len(plan.t) - 1)
 
 
+def _dense(points: np.ndarray, spacing: float = LINE_SPACING) -> np.ndarray:
+    """The polyline through ``points`` (K, 3) with a point every ``spacing`` m or less: a
+    validity checker takes consecutive points for samples of a flight, with an arc
+    between them bounded by their distance (a sagitta of 100 m for 40 m of line)."""
+    pieces = [np.linspace(a, b, max(2, math.ceil(np.linalg.norm(b - a) / spacing) + 1))[:-1]
+              for a, b in itertools.pairwise(points)]
+    return np.vstack([*pieces, points[-1:]])
+
+
 def _routes(builder: SectionBuilder, plan: Trajectory, ls: int, start: int, lead: np.ndarray,
             cp1: int, cp2: int, chains: Sequence[np.ndarray], lg: int,
             static: list[Obstacle]) -> Iterator[tuple[np.ndarray, int, int]]:
-    """Waypoints, first and end sample of each route a detour may fly, in turn: the
-    chain routes whose line from the chain on runs into no obstacle (sides shortest
-    first); the first ``SHIFTS_FIRST`` shifted routes that keep clear
+    """Waypoints, first and end sample of each route a detour may fly, in turn (module
+    docstring): the first ``SHIFTS_FIRST`` shifted routes that keep clear
     (:func:`rksp.planner.lrk.shift.shifted_routes`, shortest first, leaving the plan
-    as early as LS where their ramps need it); the other chain routes (their flight
-    cuts the line's corners, and may pass what the line meets); the other shifted
+    as early as LS where their ramps need it); the chain routes whose line runs into
+    no obstacle (sides shortest first); the other chain routes; the other shifted
     routes; the lattice routes (:mod:`rksp.planner.lrk.lattice`), beside and then
     (from LS) under or over the conflict."""
     marks = _return(plan, lg)
@@ -94,14 +115,15 @@ def _routes(builder: SectionBuilder, plan: Trajectory, ls: int, start: int, lead
     clear: list[tuple[np.ndarray, int, int]] = []
     blocked: list[tuple[np.ndarray, int, int]] = []
     for chain in shortest_first(plan.states[start, :3], chains, plan.states[end, :3]):
-        back = np.vstack([chain, plan.states[marks, :3]])
+        line = _dense(np.vstack([plan.states[[start, *lead], :3], chain,
+                                 plan.states[marks, :3]]))
         route = np.vstack([plan.states[lead, :3], chain, plan.states[marks[:-1], :3]])
-        (clear if touching.valid_prefix(back) == len(back) else blocked).append(
+        (clear if touching.valid_prefix(line) == len(line) else blocked).append(
             (route, start, end))
     shifted = ((r.waypoints, r.start, r.end) for r in shifted_routes(
         plan, ls, start, cp1, cp2, checker, vehicle.cruise_speed / vehicle.yaw_rate_max))
-    yield from clear
     yield from itertools.islice(shifted, SHIFTS_FIRST)
+    yield from clear
     yield from blocked
     yield from shifted
     for first, axis in ((start, SIDE), (ls, DEPTH)):

@@ -184,3 +184,53 @@ def test_near_the_plans_end_the_lattice_route_ends_with_it() -> None:
     assert plan.states[-1, 0] - plan.states[route.end, 0] < STATION_SPACING   # its last station
     line = _polyline(plan.states[start, :3], route.waypoints, plan.states[route.end, :3])
     assert all(checker.distance(p) > CLEARANCE for p in line)
+
+
+class _Builder:
+    """What the detour's route list asks of a section builder: the vehicle and the
+    checkers of an obstacle set (with or without clearance)."""
+
+    def __init__(self, *obstacles: dict) -> None:
+        problem = build_problem(builtin_scenario("open-water"))
+        assert isinstance(problem, PlanningProblem)
+        self.problem = problem
+        self.obstacles = obstacles
+
+    def checker(self, static: object, clearance: float | None = None) -> ValidityChecker:
+        base = _checker(*self.obstacles)
+        if clearance is None:
+            return base
+        return ValidityChecker(base.obstacles, clearance, base.bounds_min, base.bounds_max)
+
+
+def test_a_chain_whose_approach_meets_an_older_obstacle_comes_after_the_clear_ones() -> None:
+    from rksp.planner.lrk import detour
+    from rksp.planner.lrk.conflict import detour_points, local_goal
+
+    plan = _straight()
+    # the new sphere on the path; an older, smaller one beside it before CP1, on the
+    # straight line from the plan to the +y side's chain (the plan itself clears it)
+    obstacles = (_sphere("new", 250.0, 0.0), _sphere("old", 222.0, 9.0, 3.0))
+    builder, checker = _Builder(*obstacles), _checker(*obstacles)
+    cp1, cp2 = _conflict(plan, checker)
+    assert plan.states[cp1, 0] > 235.0                      # only the new one conflicts
+    ls = int(np.searchsorted(plan.t, plan.t[cp1] - 80.0))
+    start, lead = detour._departure(plan, ls, cp1)
+    chains = detour_points(plan, cp1, cp2, checker).chains
+    routes = [points for points, _, _ in detour._routes(
+        builder, plan, ls, start, lead, cp1, cp2, chains, local_goal(plan, cp2, checker),
+        list(checker.obstacles))]
+
+    def index_of(chain: np.ndarray) -> int:
+        return next(i for i, r in enumerate(routes)
+                    if len(r) >= len(chain) and any(np.array_equal(r[k:k + len(chain)], chain)
+                                                    for k in range(len(r))))
+
+    plus_y = next(c for c in chains if c[:, 1].max() > 15.0)
+    minus_y = next(c for c in chains if c[:, 1].min() < -15.0)
+    first_chain = min(index_of(c) for c in chains)
+    assert first_chain == detour.SHIFTS_FIRST              # three shifted routes first
+    assert index_of(minus_y) < index_of(plus_y)             # the blocked side after
+    line = detour._dense(np.array([[0.0, 0.0, 0.0], [10.0, 0.0, 0.0], [10.0, 2.5, 0.0]]))
+    assert np.linalg.norm(np.diff(line, axis=0), axis=1).max() <= detour.LINE_SPACING
+    assert line[0].tolist() == [0.0, 0.0, 0.0] and line[-1].tolist() == [10.0, 2.5, 0.0]
