@@ -29,10 +29,12 @@ line meets); the other shifted routes; the lattice routes.  On the service
 bench's pattern (``run_replan`` in process, open-water seeds 1-4, 8 rounds),
 flying the clear chain routes first failed 75 flights in 32 calls (they
 often flew into an older sphere), against 17 with the shifted routes first;
-``bench.detour`` gave 67 and 70 of 70.  (The line used to be checked as it
-was, its points tens of metres apart, which a validity checker takes for a
-flight's samples with an arc of up to 100 m between them: every chain was
-"blocked", and the shifted routes came first in fact.)
+``bench.detour`` gave 67 and 70 of 70.  (The line used to be checked from the
+chain on only, and as it was: its points tens of metres apart, which a
+validity checker takes for a flight's samples with an arc of up to 100 m
+between them, so whether a chain counted as clear depended on its points'
+spacing; the chain routes it let go first failed 33 flights in those 32
+calls.)
 
 A flight counts if it keeps clear of the static obstacles and, at each
 sample's time, of the moving ones.  Every state is simulated, so it is
