@@ -7,6 +7,7 @@ import pytest
 
 from rksp.planner.core.scenario import parse_obstacle
 from rksp.planner.core.validity import ValidityChecker
+from tests.planner.core.test_primitive_distance import _map as random_map
 
 CLEARANCE = 2.0
 BOUNDS = (np.array([-500.0, -500.0, -500.0]), np.array([500.0, 500.0, 500.0]))
@@ -68,22 +69,6 @@ def test_point_distance_and_nearest() -> None:
     assert not checker.point_valid(np.array([8.5, 0, 0]))
 
 
-def _random_map(rng: np.random.Generator, count: int = 12) -> list:
-    from rksp.planner.core.scenario import Obstacle
-    obstacles = []
-    for i in range(count):
-        centre = rng.uniform(-60.0, 60.0, 3)
-        if i % 3 == 0:
-            obstacles.append(Obstacle(f"s{i}", "sphere", centre, radius=rng.uniform(1, 8)))
-        elif i % 3 == 1:
-            obstacles.append(Obstacle(f"b{i}", "box", centre, size=rng.uniform(1, 12, 3),
-                                      yaw=rng.uniform(-3.0, 3.0)))
-        else:
-            obstacles.append(Obstacle(f"c{i}", "cylinder", centre, radius=rng.uniform(1, 6),
-                                      height=rng.uniform(2, 20)))
-    return obstacles
-
-
 def test_long_paths_on_small_maps_get_the_same_prefix_by_distances_as_by_capsules(
         monkeypatch: pytest.MonkeyPatch) -> None:
     """The small-map pass (distances at the coarse marks, 1-Lipschitz) and the coarse FCL
@@ -91,8 +76,8 @@ def test_long_paths_on_small_maps_get_the_same_prefix_by_distances_as_by_capsule
     import rksp.planner.core.validity as validity
     rng = np.random.default_rng(0)
     conflicts = 0
-    for _ in range(60):
-        checker = ValidityChecker(_random_map(rng, 40), 1.5, *BOUNDS)
+    for k in range(60):
+        checker = ValidityChecker(random_map(80, seed=k), 1.5, *BOUNDS)
         heading = np.cumsum(rng.normal(0.0, 0.03, 800)) + rng.uniform(0.0, 2 * np.pi)
         climb = np.clip(np.cumsum(rng.normal(0.0, 0.002, 800)), -0.3, 0.3)
         steps = 0.15 * np.column_stack([np.cos(heading), np.sin(heading), climb])
@@ -107,6 +92,6 @@ def test_long_paths_on_small_maps_get_the_same_prefix_by_distances_as_by_capsule
 
 def test_points_valid_is_point_valid_for_each_point() -> None:
     rng = np.random.default_rng(3)
-    checker = ValidityChecker(_random_map(rng), 2.0, np.full(3, -55.0), np.full(3, 55.0))
+    checker = ValidityChecker(random_map(12, seed=3), 2.0, np.full(3, -55.0), np.full(3, 55.0))
     points = rng.uniform(-60.0, 60.0, (400, 3))
     assert checker.points_valid(points).tolist() == [checker.point_valid(p) for p in points]
