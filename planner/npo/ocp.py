@@ -355,8 +355,25 @@ class MultipleShootingOCP:
             solve_s=solve_time)
 
 
+#: the shapes whose solvers this process has built (an evicted one stays listed)
+_BUILT: set[OCPShape] = set()
+
+
 @lru_cache(maxsize=16)
 def ocp_for(shape: OCPShape) -> MultipleShootingOCP:
     """The cached solver of a shape (built on first use; room for a worker's warm
     whole-plan shapes beside the re-planning sections' own)."""
+    _BUILT.add(shape)
     return MultipleShootingOCP(shape)
+
+
+def ocp_built(shape: OCPShape) -> bool:
+    """Whether this process has built the solver of ``shape`` (so :func:`ocp_for` takes
+    it from the cache, unless it was evicted since)."""
+    return shape in _BUILT
+
+
+def build_estimate_s(nodes: int) -> float:
+    """s, about how long a solver of ``nodes`` intervals takes to build (measured on a
+    2-core Xeon: 0.50 s at 48 intervals, 0.74 s at 192, 1.26 s at 320)."""
+    return 0.4 + 0.003 * nodes

@@ -7,7 +7,9 @@ certificate (:mod:`rksp.planner.npo.certificate`).  Its outcome is a
 :class:`~rksp.planner.core.outcome.RefineStatus`, never an exception:
 
 - ``OUT_OF_TIME``: the deadline passed before the solver build, after it,
-  during the solve (IPOPT interrupted) or before the certificate;
+  during the solve (IPOPT interrupted) or before the certificate, or it left
+  less time than a solver not built yet takes to build (which cannot be
+  interrupted);
 - ``SOLVER_FAILED``: IPOPT did not converge;
 - ``CERTIFICATE_FAILED``: the flown optimum broke a limit (the reason says which);
 - ``REFINED``: the certified flight is the trajectory.
@@ -33,7 +35,15 @@ from rksp.planner.core.trajectory import Trajectory
 from rksp.planner.core.validity import MovingObstacle
 from rksp.planner.npo.certificate import Certificate, CertificateFigures, certify
 from rksp.planner.npo.corridor import interval_half_spaces
-from rksp.planner.npo.ocp import OCPShape, OCPSolution, OCPTerms, WarmStart, ocp_for
+from rksp.planner.npo.ocp import (
+    OCPShape,
+    OCPSolution,
+    OCPTerms,
+    WarmStart,
+    build_estimate_s,
+    ocp_built,
+    ocp_for,
+)
 
 NODE_SPACING = 5.0           # s, target shooting interval
 #: the shooting-interval counts a plan may get (the nearest, in ratio, to one interval
@@ -167,8 +177,13 @@ def refine(problem: PlanningProblem, warm: Trajectory, u_start: np.ndarray, dead
         return _ended(out_of_time, "the deadline passed before the solver build", limit)
     guess = _warm_start(warm, nodes)
     n = guess.nodes
+    shape = ocp_shape(problem, n)
+    if not ocp_built(shape) and deadline.remaining() < build_estimate_s(n):
+        # the build cannot be interrupted: started now, it would run past the deadline
+        return _ended(out_of_time, f"too little time left to build the solver of {n}"
+                      f" intervals (about {build_estimate_s(n):.1f} s)", limit, n)
     built = time.perf_counter()
-    ocp = ocp_for(ocp_shape(problem, n))
+    ocp = ocp_for(shape)
     build_s = time.perf_counter() - built
     if deadline.expired():
         return _ended(out_of_time, "the deadline passed during the solver build", limit, n,

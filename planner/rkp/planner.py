@@ -6,7 +6,12 @@ vehicle (:class:`rksp.planner.rkp.steer.Steer`).  Random states come from a
 (``numpy.random.MT19937``, the paper's RNG); the nearest vertex minimises the
 Euclidean distance (lambda = 2) plus ``heading_weight`` times the turn the
 vertex would need towards the sample, over the ``neighbours`` nearest
-vertices of the grid index.  Steering is deterministic, so a vertex once
+vertices of the grid index.  By default a share ``guide_bias`` of the
+samples is drawn about a geometric guide (:mod:`rksp.planner.rkp.guide`, a
+taut grid path through the free space, computed at the start of each search
+and counted in its time) just ahead of how far along it the tree has come
+(:class:`~rksp.planner.rkp.sampler.GuidedSampler`); the edges are flown and
+checked as ever.  Steering is deterministic, so a vertex once
 steered at a goal target is not steered at it again; with ``goal_connect``
 > 0 (LRK's local trees) a new vertex that near the goal also steers straight
 at it.
@@ -33,8 +38,9 @@ from rksp.planner.core.deadline import Deadline
 from rksp.planner.core.outcome import PlanStatus
 from rksp.planner.core.problem import Goal, PlanningProblem
 from rksp.planner.core.trajectory import PathFigures, Trajectory, Waypoints, concatenate
+from rksp.planner.rkp.guide import guide_path
 from rksp.planner.rkp.motion import MotionValidator
-from rksp.planner.rkp.sampler import GoalTarget, Sampler
+from rksp.planner.rkp.sampler import GUIDE_SPREAD, GoalTarget, GuidedSampler, Sampler
 from rksp.planner.rkp.steer import Steer
 from rksp.planner.rkp.tree import Tree
 
@@ -65,6 +71,7 @@ class RKPSettings:
     heading_weight: float = 10.0    # m of metric per rad of turn towards the sample
     neighbours: int = 8             # candidates ranked by the full metric
     goal_connect: float = 0.0       # m: a new vertex this near the goal also steers to it
+    guide_bias: float = 0.5         # share of non-goal samples about the guide (0: no guide)
 
 
 @dataclass(frozen=True)
@@ -98,6 +105,8 @@ class RKPStats:
     best_distance_to_goal_m: float
     path: PathFigures | None
     planner: str = "RKP"
+    #: m, the length of the guide the samples were biased to (None: no guide)
+    guide_m: float | None = None
 
 
 @dataclass(frozen=True)
@@ -128,7 +137,8 @@ class RKPlanner:
     sim : the closed-loop simulator to steer with (one is built if None).
     start, goal, sampler, motion : the parts, each defaulting to the problem's own
         (its start with trimmed actuators at t = 0, its goal ball, goal-biased uniform
-        sampling in its bounds, its static validity checker).
+        sampling in its bounds, guided by a grid path to the goal when
+        ``settings.guide_bias`` > 0, its static validity checker).
     """
 
     def __init__(self, problem: PlanningProblem, settings: RKPSettings | None = None,
@@ -143,9 +153,8 @@ class RKPlanner:
                              " in the problem's current")
         self.start = start or Start(self.sim.initial_state(problem.start_state))
         self.goal = goal or problem.goal
-        sc = problem.scenario
-        self.sampler = sampler or Sampler(sc.bounds_min, sc.bounds_max, self.goal,
-                                          self.settings.goal_bias)
+        self._sampler = sampler
+        self._guide_m: float | None = None       # the last search's guide length (m)
         self.steer = Steer(self.sim, motion or MotionValidator(problem.checker),
                            self.settings.step, self.goal)
 
@@ -164,6 +173,22 @@ class RKPlanner:
                 best, best_cost = int(i), cost
         return best
 
+    def _new_sampler(self) -> tuple[Sampler, float | None]:
+        """The sampler a search starts with: the one given, or the problem's (guided when
+        ``guide_bias`` > 0 and its grid has a way to the goal); the guide's length (m)."""
+        if self._sampler is not None:
+            return self._sampler, None
+        sc, s, known = self.problem.scenario, self.settings, self.problem.checker
+        guide = None if s.guide_bias <= 0.0 else guide_path(
+            known.bounds_min, known.bounds_max, known.obstacles, known.clearance,
+            self.start.closed_loop[:3], self.goal.position)
+        if guide is None:
+            return Sampler(sc.bounds_min, sc.bounds_max, self.goal, s.goal_bias), None
+        room = np.maximum(known.distances(guide.points), 0.0) - known.clearance
+        spread = np.clip(0.5 * room, *GUIDE_SPREAD)
+        return (GuidedSampler(sc.bounds_min, sc.bounds_max, self.goal, guide, spread,
+                              s.goal_bias, s.guide_bias), round(guide.length, 1))
+
     def _stop(self, deadline: Deadline, iteration: int) -> StopReason | None:
         """The termination condition: the iteration cap, then the deadline."""
         if iteration >= self.settings.max_iterations:
@@ -176,10 +201,11 @@ class RKPlanner:
               progress: Callable[[RKPProgress], None] | None = None) -> RKPResult:
         """Grow the tree until the goal is reached or ``deadline`` passes; the outcome is a
         status, never an exception.  ``progress`` is told the tree's growth every
-        ``PROGRESS_PERIOD`` s."""
+        ``PROGRESS_PERIOD`` s, and once more when it stops."""
         s = self.settings
         started = time.perf_counter()
         reported = started
+        sampler, self._guide_m = self._new_sampler()
         rng = np.random.Generator(np.random.MT19937(s.seed))
         tree = Tree(np.asarray(self.start.closed_loop, dtype=float), cell=s.step)
         goal = self.goal.position
@@ -197,7 +223,7 @@ class RKPlanner:
                 reported = time.perf_counter()
                 progress(RKPProgress(iteration, len(tree), round(best_distance, 3),
                                      round(reported - started, 3)))
-            sample = self.sampler.sample(rng)
+            sample = sampler.sample(rng)
             target, kind = sample.point, sample.goal_target
             parent = self._nearest(tree, target, None if kind is None else steered[kind])
             if parent is None:
@@ -214,11 +240,16 @@ class RKPlanner:
             for vertex, inside in grown:
                 if vertex is None:
                     continue
+                sampler.observe(tree.position(vertex))
                 distance = float(np.linalg.norm(tree.position(vertex) - goal))
                 if inside or distance < best_distance:
                     best, best_distance = vertex, distance
+        elapsed = time.perf_counter() - started
+        if progress is not None:          # the tree as it ended (a quick one had no report)
+            progress(RKPProgress(iteration, len(tree), round(best_distance, 3),
+                                 round(elapsed, 3)))
         return self._result(tree, best, best_distance, iteration,
-                            stop or StopReason.GOAL_REACHED, time.perf_counter() - started)
+                            stop or StopReason.GOAL_REACHED, elapsed)
 
     def _extend(self, tree: Tree, parent: int, target: np.ndarray
                 ) -> tuple[int | None, bool]:
@@ -236,7 +267,8 @@ class RKPlanner:
 
         def stats(path: PathFigures | None) -> RKPStats:
             return RKPStats(self.settings.seed, self.settings.step, len(tree), iterations,
-                            round(elapsed, 4), stop, round(best_distance, 3), path)
+                            round(elapsed, 4), stop, round(best_distance, 3), path,
+                            guide_m=self._guide_m)
 
         if best == 0:
             return RKPResult(PlanStatus.TIMEOUT,

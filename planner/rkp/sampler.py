@@ -9,6 +9,12 @@ other samples is drawn around them (normal, ``hint_spread`` m).  Without
 hints the sequence of draws is exactly the plain one, so seeds keep their
 meaning.  The random generator is the caller's (the paper's Mersenne
 Twister, ``numpy.random.MT19937``).
+
+:class:`GuidedSampler` adds a guide (:mod:`rksp.planner.rkp.guide`, a
+geometric path to the goal): a share ``guide_bias`` of the samples that are
+not the goal's is drawn around the guide's points just ahead of how far
+along it the tree has come (the planner tells it each new vertex,
+:meth:`Sampler.observe`), so the tree is pulled along the free way.
 """
 
 from __future__ import annotations
@@ -19,9 +25,19 @@ from enum import Enum
 import numpy as np
 
 from rksp.planner.core.problem import Goal
+from rksp.planner.rkp.guide import Guide
 
 #: m before a headed goal that half of the goal samples aim at
 APPROACH = 40.0
+#: guide points behind and ahead of the tree's progress that guided samples aim at
+#: (every SPACING_M = 10 m; a vertex is looked for up to 2 * GUIDE_AHEAD ahead, since an
+#: edge flies up to a step past its target)
+GUIDE_BEHIND, GUIDE_AHEAD = 5, 14
+#: m: a vertex this near a guide point has come that far along the guide
+GUIDE_REACH = 15.0
+#: m, the least and most standard deviation of a guided sample about its guide point
+#: (half the point's free room: its distance to obstacles beyond the clearance)
+GUIDE_SPREAD = (5.0, 10.0)
 
 
 class GoalTarget(Enum):
@@ -66,11 +82,54 @@ class Sampler:
 
     def sample(self, rng: np.random.Generator) -> Sample:
         """The next random target."""
+        return self._goal_sample(rng) or self._other_sample(rng)
+
+    def observe(self, point: np.ndarray) -> None:
+        """Told each new vertex's position (m) of the tree (unused here)."""
+
+    def _goal_sample(self, rng: np.random.Generator) -> Sample | None:
         if rng.random() < self.goal_bias:
             if self._approach is not None and rng.random() < 0.5:
                 return Sample(self._approach.copy(), GoalTarget.APPROACH)
             return Sample(self.goal.position.copy(), GoalTarget.CENTRE)
+        return None
+
+    def _other_sample(self, rng: np.random.Generator) -> Sample:
         if self.hints is not None and rng.random() < self.hint_bias:
             centre = self.hints[rng.integers(len(self.hints))]
             return Sample(centre + rng.normal(0.0, self.hint_spread, 3))
         return Sample(rng.uniform(self.bounds_min, self.bounds_max))
+
+
+class GuidedSampler(Sampler):
+    """:class:`Sampler` (goal bias, uniform otherwise) with a share ``guide_bias`` of the
+    non-goal samples drawn about the points of ``guide`` (module docstring), from
+    ``GUIDE_BEHIND`` behind to ``GUIDE_AHEAD`` ahead of the furthest one a vertex has
+    come within ``GUIDE_REACH`` m of; normal about the point, with each point's standard
+    deviation ``spread`` (k,) m; kept in the box."""
+
+    def __init__(self, bounds_min: np.ndarray, bounds_max: np.ndarray, goal: Goal,
+                 guide: Guide, spread: np.ndarray, goal_bias: float = 0.1,
+                 guide_bias: float = 0.5) -> None:
+        super().__init__(bounds_min, bounds_max, goal, goal_bias)
+        self.guide = guide
+        self.spread = np.asarray(spread, dtype=float)
+        self.guide_bias = guide_bias
+        #: the furthest guide point a vertex has come near (index)
+        self.progress = 0
+
+    def observe(self, point: np.ndarray) -> None:
+        ahead = self.guide.points[self.progress:self.progress + 2 * GUIDE_AHEAD]
+        near = np.nonzero(np.linalg.norm(ahead - point[:3], axis=1) <= GUIDE_REACH)[0]
+        if len(near):
+            self.progress += int(near[-1])
+
+    def _window_end(self) -> int:
+        return min(self.progress + GUIDE_AHEAD, len(self.guide.points) - 1)
+
+    def _other_sample(self, rng: np.random.Generator) -> Sample:
+        if rng.random() < self.guide_bias:
+            i = int(rng.integers(max(self.progress - GUIDE_BEHIND, 0), self._window_end() + 1))
+            point = self.guide.points[i] + rng.normal(0.0, self.spread[i], 3)
+            return Sample(np.clip(point, self.bounds_min, self.bounds_max))
+        return super()._other_sample(rng)

@@ -58,13 +58,14 @@ def planned() -> tuple[dict[str, Any], PlanResult]:
 
 #: a 260 m square with a box, a hidden sphere on the unrefined seed-0 path and a sphere
 #: moving across it (placed from that path), so that the mission senses both and re-plans
+#: (the hidden one moved onto the guided path, which runs about the diagonal)
 MINI: dict[str, Any] = {
     "name": "plot-test", "bounds": {"min": [0, 0, 0], "max": [260, 260, 40]},
     "start": {"position": [20, 20, 10], "yaw": 0.785398},
     "goal": {"position": [235, 235, 12], "radius": 10},
     "obstacles": [{"id": "b1", "type": "box", "center": [80, 150, 20], "size": [30, 20, 40],
                    "yaw": 0.3}],
-    "unknown_obstacles": [{"id": "u1", "type": "sphere", "center": [157.0, 132.3, 15.1],
+    "unknown_obstacles": [{"id": "u1", "type": "sphere", "center": [140.0, 140.0, 11.0],
                            "radius": 8.0}],
     "moving_obstacles": [{"id": "m1", "type": "sphere", "center": [125.0, 38.0, 13.3],
                           "radius": 5.0, "velocity": [-0.5, 0.5, 0.0]}],
@@ -171,7 +172,8 @@ def test_every_panel_has_units_a_legend_and_the_vehicles_limits(
     panels = {ax.get_title(): ax for ax in fig.axes if ax.axison}
     assert {"top view", "depth profile over the section along the ground track", "attitude",
             "Euler rates", "fins", "fin rates", "thrust", "thrust rate"} <= panels.keys()
-    assert any(title.startswith("re-plan at t = 12 s") for title in panels)   # a close view
+    first = next(r.t for r in mission.replans if r.status.value == "REPLANNED")
+    assert any(title.startswith(f"re-plan at t = {first:g} s") for title in panels)  # close view
     for title, ax in panels.items():
         assert "(" in ax.get_xlabel() and "(" in ax.get_ylabel(), title     # units
         if title != "top view" and not title.startswith("re-plan at"):   # the map's legend

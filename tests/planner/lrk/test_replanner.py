@@ -37,7 +37,11 @@ def setting() -> tuple[dict, PlanningProblem, Trajectory]:
     raw = builtin_scenario("unknown-static")
     problem = build_problem(raw)
     assert isinstance(problem, PlanningProblem)
-    result = plan(problem, RKPSettings(seed=0), Deadline.after(30.0), refine=False)
+    # the unguided plan these cases were laid out on (times of the blockers, the wall);
+    # on the guided plan of seed 0, method 1 at t = 100 s starts in a turn and its section
+    # breaks the yaw-rate limit (the detour, the default, repairs it)
+    result = plan(problem, RKPSettings(seed=0, guide_bias=0.0), Deadline.after(30.0),
+                  refine=False)
     assert result.trajectory is not None
     return raw, problem, result.trajectory
 

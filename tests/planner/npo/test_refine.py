@@ -18,7 +18,8 @@ from rksp.planner.core.problem import PlanningProblem, build_problem
 from rksp.planner.core.scenario import builtin_scenario
 from rksp.planner.core.trajectory import Trajectory
 from rksp.planner.npo.follow import WaypointFollower
-from rksp.planner.npo.refine import NODE_COUNTS, node_count, refine
+from rksp.planner.npo.ocp import build_estimate_s, ocp_built, ocp_for
+from rksp.planner.npo.refine import NODE_COUNTS, node_count, ocp_shape, refine
 from rksp.planner.pipeline import plan
 from rksp.planner.rkp.planner import RKPSettings
 from tests.planner.npo import scenes
@@ -106,7 +107,12 @@ def test_budget_too_small_for_ipopt_falls_back_to_the_pruned_path(
     assert result.status is PlanStatus.EXACT
     refinement = result.stats.refinement
     assert result.refinement is refinement.status is RefineStatus.OUT_OF_TIME
-    assert "deadline" in refinement.reason
+    shape = ocp_shape(problem, refinement.nodes)
+    if ocp_built(shape):         # built before (by another test in this process)
+        assert "deadline" in refinement.reason
+    else:                        # not started: the build alone takes longer than 0.05 s
+        assert refinement.reason.startswith("too little time left to build the solver of"
+                                            f" {refinement.nodes} intervals")
     assert refinement.ipopt_return != "Solve_Succeeded"
     assert refinement.wall_time_limit_s is not None and refinement.wall_time_limit_s <= 0.05
     assert result.stats.pruned is not None
@@ -115,6 +121,7 @@ def test_budget_too_small_for_ipopt_falls_back_to_the_pruned_path(
     assert check_trajectory(result.to_json()["trajectory"], raw) == []
     # the pruned path again, the solver now built: the deadline stops IPOPT itself
     assert result.trajectory is not None
+    ocp_for(shape)
     u_start = sim.initial_state(problem.start_state)[NX:NX + 3]
     again = refine(problem, result.trajectory, u_start, Deadline.after(0.05))
     assert again.status is RefineStatus.OUT_OF_TIME and again.trajectory is None
@@ -160,3 +167,20 @@ def test_node_counts_are_the_nearest_fixed_shape_to_five_second_intervals() -> N
     for duration in np.linspace(60.0, 2900.0, 300):
         spacing = duration / node_count(duration)
         assert 4.3 <= spacing <= 5.8, (duration, spacing)
+
+
+def test_a_solver_build_that_cannot_end_in_time_is_not_started(
+        sim: ClosedLoopSimulator) -> None:
+    """The build cannot be interrupted: with less time left than it takes, the refinement
+    ends at once, OUT_OF_TIME, and nothing is built."""
+    _, problem = load("open-water")
+    result = plan(problem, RKPSettings(seed=0), Deadline.after(30.0), sim=sim, refine=False)
+    assert result.trajectory is not None
+    nodes = 77                                 # no bucket of NODE_COUNTS: never built
+    assert nodes not in NODE_COUNTS and not ocp_built(ocp_shape(problem, nodes))
+    u_start = sim.initial_state(problem.start_state)[NX:NX + 3]
+    refinement = refine(problem, result.trajectory, u_start,
+                        Deadline.after(0.5 * build_estimate_s(nodes)), nodes=nodes)
+    assert refinement.status is RefineStatus.OUT_OF_TIME and refinement.trajectory is None
+    assert refinement.stats.reason.startswith("too little time left to build the solver")
+    assert refinement.stats.build_s is None and not ocp_built(ocp_shape(problem, nodes))

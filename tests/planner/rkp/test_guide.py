@@ -1,0 +1,135 @@
+"""The guide of RKP's sampling: the occupancy grid, the grid search, the taut way, and
+the guided sampler that draws about it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rksp.planner.core.deadline import Deadline
+from rksp.planner.core.outcome import PlanStatus
+from rksp.planner.core.primitive_distance import PrimitiveDistance
+from rksp.planner.core.problem import PlanningProblem, build_problem
+from rksp.planner.core.scenario import Obstacle, builtin_scenario
+from rksp.planner.rkp.guide import (
+    SPACING_M,
+    Grid,
+    Guide,
+    grid_path,
+    guide_path,
+    occupancy,
+)
+from rksp.planner.rkp.planner import RKPlanner, RKPProgress, RKPSettings
+from rksp.planner.rkp.sampler import GUIDE_AHEAD, GUIDE_BEHIND, GuidedSampler
+from tests.planner.core.test_primitive_distance import _map
+
+LOW, HIGH = np.array([-70.0, -70.0, -70.0]), np.array([70.0, 70.0, 70.0])
+
+
+@pytest.mark.parametrize("count", [1, 30, 300])
+def test_occupancy_blocks_exactly_the_cells_near_an_obstacle(count: int) -> None:
+    """Cell by cell, the same verdict as the exact distances of every cell centre to
+    every obstacle: blocked within the clearance plus half a cell."""
+    grid = Grid.over(LOW, HIGH, 7.0)
+    obstacles = _map(count)
+    free = occupancy(grid, obstacles, 2.0)
+    cells = np.argwhere(np.ones(grid.shape, dtype=bool))
+    distance = PrimitiveDistance.of(obstacles).distances(grid.centres(cells))
+    expected = (distance > 2.0 + 3.5).reshape(grid.shape)
+    assert free.shape == grid.shape and (free == expected).all()
+    assert 0 < free.sum() < free.size
+
+
+def _wall(hole: bool) -> np.ndarray:
+    free = np.ones((20, 20, 4), dtype=bool)
+    free[10, :, :] = False
+    if hole:
+        free[10, 15, 2] = True
+    return free
+
+
+def test_grid_path_goes_through_the_one_hole_or_reports_none() -> None:
+    start, goal = np.array([2, 2, 0]), np.array([18, 3, 3])
+    cells = grid_path(_wall(True), start, goal)
+    assert cells is not None
+    assert (cells[0] == start).all() and (cells[-1] == goal).all()
+    assert (np.abs(np.diff(cells, axis=0)).max(axis=1) == 1).all()       # 26-connected
+    assert _wall(True)[cells[:, 0], cells[:, 1], cells[:, 2]].all()
+    assert any((c == [10, 15, 2]).all() for c in cells)
+    assert grid_path(_wall(False), start, goal) is None
+
+
+def test_grid_path_is_fewest_steps() -> None:
+    """In open water, as many steps as the larger index difference (diagonals count one)."""
+    free = np.ones((30, 30, 5), dtype=bool)
+    cells = grid_path(free, np.array([0, 0, 0]), np.array([25, 10, 4]))
+    assert cells is not None and len(cells) == 26
+
+
+def test_the_maze_guide_runs_from_start_to_goal_through_free_cells() -> None:
+    problem = build_problem(builtin_scenario("maze-like"))
+    assert isinstance(problem, PlanningProblem)
+    known, start, goal = problem.checker, problem.start_state[:3], problem.goal.position
+    guide = guide_path(known.bounds_min, known.bounds_max, known.obstacles, known.clearance,
+                       start, goal)
+    assert guide is not None
+    points = guide.points
+    assert np.allclose(points[0], start) and np.allclose(points[-1], goal)
+    steps = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    assert steps.max() <= SPACING_M + 1e-9
+    # the maze's way is long: the straight line crosses its walls
+    assert guide.length > 1.5 * np.linalg.norm(goal - start)
+    grid = Grid.over(known.bounds_min, known.bounds_max)
+    free = occupancy(grid, known.obstacles, known.clearance)
+    inner = np.array([grid.cell_of(p) for p in points[1:-1]])
+    assert free[inner[:, 0], inner[:, 1], inner[:, 2]].all()
+
+
+def test_no_guide_when_the_goal_is_walled_in() -> None:
+    walls = [Obstacle("w", "box", np.zeros(3), size=np.full(3, 200.0))]
+    guide = guide_path(LOW * 2, HIGH * 2, walls, 2.0, np.array([-130.0, 0.0, 0.0]),
+                       np.array([0.0, 0.0, 0.0]))
+    # the goal cell counts free, but every way to it is blocked
+    assert guide is None
+
+
+def _guided() -> GuidedSampler:
+    problem = build_problem(builtin_scenario("open-water"))
+    assert isinstance(problem, PlanningProblem)
+    line = np.linspace([0.0, 0.0, 20.0], [800.0, 0.0, 20.0], 81)      # every 10 m
+    return GuidedSampler(np.zeros(3), np.array([800.0, 400.0, 50.0]), problem.goal,
+                         Guide(line), np.full(81, 3.0), goal_bias=0.0, guide_bias=1.0)
+
+
+def test_guided_samples_come_from_the_window_about_the_trees_progress() -> None:
+    sampler = _guided()
+    rng = np.random.Generator(np.random.MT19937(0))
+    xs = np.array([sampler.sample(rng).point[0] for _ in range(2000)])
+    assert xs.min() >= -4 * 3.0 - 1e-9 and xs.max() <= 10.0 * GUIDE_AHEAD + 4 * 3.0
+    # the furthest point within GUIDE_REACH (15 m): point 16, at x = 160 m, 8.9 m away
+    sampler.observe(np.array([152.0, 4.0, 20.0]))
+    assert sampler.progress == 16
+    sampler.observe(np.array([100.0, 0.0, 20.0]))                    # behind: no change
+    sampler.observe(np.array([200.0, 60.0, 20.0]))                   # too far off
+    # on the guide but further ahead than a vertex is looked for (2 * GUIDE_AHEAD points)
+    sampler.observe(np.array([10.0 * (16 + 2 * GUIDE_AHEAD + 2), 0.0, 20.0]))
+    assert sampler.progress == 16
+    xs = np.array([sampler.sample(rng).point[0] for _ in range(2000)])
+    lo, hi = 10.0 * (16 - GUIDE_BEHIND), 10.0 * (16 + GUIDE_AHEAD)
+    assert xs.min() >= lo - 4 * 3.0 and xs.max() <= hi + 4 * 3.0
+    assert xs.min() < lo + 3.0 and xs.max() > hi - 3.0                # the whole window
+
+
+def test_the_planner_reports_its_guide_and_the_tree_as_it_ended() -> None:
+    problem = build_problem(builtin_scenario("open-water"))
+    assert isinstance(problem, PlanningProblem)
+    reports: list[RKPProgress] = []
+    guided = RKPlanner(problem, RKPSettings(seed=1)).solve(Deadline.after(30.0), reports.append)
+    assert guided.status is PlanStatus.EXACT
+    straight = float(np.linalg.norm(problem.goal.position - problem.start_state[:3]))
+    assert guided.stats.guide_m is not None and guided.stats.guide_m >= straight - 1e-6
+    # a tree done before its first periodic report still reports how it ended
+    assert reports and reports[-1].vertices == guided.stats.vertices
+    assert reports[-1].iterations == guided.stats.iterations
+    plain = RKPlanner(problem, RKPSettings(seed=1, guide_bias=0.0)).solve(Deadline.after(30.0))
+    assert plain.status is PlanStatus.EXACT and plain.stats.guide_m is None
