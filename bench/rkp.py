@@ -1,13 +1,18 @@
 """RKP on every public scenario and several seeds.
 
 Run: ``.venv/bin/python -m bench.rkp`` (``--seeds 10 --time-budget 30``;
-``--scenarios maze-like,narrow-passage`` for a subset).
+``--scenarios maze-like,narrow-passage`` for a subset, ``--families`` for the
+public scenarios and the harness's generated ones: forest, harbour, ridge,
+clutter-10 ... clutter-10000; ``--unguided``: every seed also without the
+sampling guide, ``guide_bias=0``, alternating, with the ratio of the medians).
 
 Prints per scenario: success rate (EXACT within the budget), median and
 p90 time to the first path, median offspring vertices (tree size, as in the
 paper's Table 2) with Table 2's figure beside it, median path length and
 duration.  Goals (issue 3): >= 9/10 seeds solved within 30 s everywhere;
-median time to first path on maze-like < 5 s; fewer vertices than Table 2.
+median time to first path on maze-like < 5 s; fewer vertices than Table 2;
+(issue 15) every seed solved within 30 s on every family, offspring vertices
+under a tenth of Table 2's (maze-like < 885, narrow-passage < 633).
 """
 
 from __future__ import annotations
@@ -21,11 +26,15 @@ from rksp.planner.core.deadline import Deadline
 from rksp.planner.core.objective import Objective
 from rksp.planner.core.problem import PlanningProblem, build_problem
 from rksp.planner.core.scenario import builtin_scenario
-from rksp.planner.rkp.planner import RKPlanner, RKPSettings
+from rksp.planner.rkp.planner import RKPlanner, RKPResult, RKPSettings
 
 #: offspring vertices reported in Table 2 of the seed paper (scenario 1-3)
 TABLE2_VERTICES = {"maze-like": 8849, "narrow-passage": 6325, "unknown-static": 1257,
                    "dynamic": 2131}
+
+
+#: the public scenarios
+PUBLIC = ("open-water", "narrow-passage", "maze-like", "unknown-static", "dynamic")
 
 
 def _load(name: str, objective: Objective | None = None) -> PlanningProblem:
@@ -35,35 +44,60 @@ def _load(name: str, objective: Objective | None = None) -> PlanningProblem:
     return problem
 
 
+def _problem(name: str) -> PlanningProblem:
+    if name in PUBLIC:
+        return _load(name)
+    from bench.harness.scenarios import problem  # the generated families
+    return problem(name)
+
+
+def _row(label: str, results: list[RKPResult], table2: int | None) -> tuple[str, float]:
+    """The printed row of ``results`` and their median time to the first path (s)."""
+    won = [r for r in results if r.status.is_success and r.stats.path is not None]
+    times = [r.stats.planning_time_s for r in won]
+    t50 = f"{np.median(times):7.2f}" if times else "      -"
+    t90 = f"{np.percentile(times, 90):7.2f}" if times else "      -"
+    lengths = [r.stats.path.length_m for r in won if r.stats.path is not None]
+    durations = [r.stats.path.duration_s for r in won if r.stats.path is not None]
+    return (f"{label:24} {len(won):>3}/{len(results):<3} {t50} {t90}"
+            f" {np.median([r.stats.vertices for r in results]):9.0f}"
+            f" {table2 if table2 else '-':>8} "
+            f"{np.median(lengths) if lengths else float('nan'):9.0f}"
+            f" {np.median(durations) if durations else float('nan'):10.0f}",
+            float(np.median(times)) if times else float("nan"))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--time-budget", type=float, default=30.0)
-    parser.add_argument("--scenarios", default=",".join(
-        ["open-water", "narrow-passage", "maze-like", "unknown-static", "dynamic"]))
+    parser.add_argument("--scenarios", default=",".join(PUBLIC))
+    parser.add_argument("--families", action="store_true")
+    parser.add_argument("--unguided", action="store_true")
     args = parser.parse_args()
-    print(f"{'scenario':16} {'solved':>7} {'t50 s':>7} {'t90 s':>7} {'vertices':>9}"
+    names = args.scenarios.split(",")
+    if args.families:
+        from bench.harness.scenarios import GENERATED
+        names = [*PUBLIC, *GENERATED]
+    print(f"{'scenario':24} {'solved':>7} {'t50 s':>7} {'t90 s':>7} {'vertices':>9}"
           f" {'Table 2':>8} {'length m':>9} {'duration s':>10}")
-    for name in args.scenarios.split(","):
-        problem = _load(name)
+    for name in names:
+        problem = _problem(name)
         sim = ClosedLoopSimulator(problem.vehicle, current=problem.current)
-        times, vertices, lengths, durations, solved = [], [], [], [], 0
+        guided: list[RKPResult] = []
+        unguided: list[RKPResult] = []
         for seed in range(args.seeds):
-            result = RKPlanner(problem, RKPSettings(seed=seed), sim).solve(
-                Deadline.after(args.time_budget))
-            vertices.append(result.stats.vertices)
-            if result.status.is_success and result.stats.path is not None:
-                solved += 1
-                times.append(result.stats.planning_time_s)
-                lengths.append(result.stats.path.length_m)
-                durations.append(result.stats.path.duration_s)
-        t50 = f"{np.median(times):7.2f}" if times else "      -"
-        t90 = f"{np.percentile(times, 90):7.2f}" if times else "      -"
-        table2 = TABLE2_VERTICES.get(name)
-        print(f"{name:16} {solved:>3}/{args.seeds:<3} {t50} {t90} {np.median(vertices):9.0f}"
-              f" {table2 if table2 else '-':>8} "
-              f"{np.median(lengths) if lengths else float('nan'):9.0f}"
-              f" {np.median(durations) if durations else float('nan'):10.0f}", flush=True)
+            guided.append(RKPlanner(problem, RKPSettings(seed=seed), sim).solve(
+                Deadline.after(args.time_budget)))
+            if args.unguided:
+                unguided.append(RKPlanner(problem, RKPSettings(seed=seed, guide_bias=0.0),
+                                          sim).solve(Deadline.after(args.time_budget)))
+        line, t_guided = _row(name, guided, TABLE2_VERTICES.get(name))
+        print(line, flush=True)
+        if args.unguided:
+            line, t_plain = _row(f"{name} (unguided)", unguided, TABLE2_VERTICES.get(name))
+            print(f"{line}  guided / unguided median time {t_guided / t_plain:.2f}",
+                  flush=True)
 
 
 if __name__ == "__main__":

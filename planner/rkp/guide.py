@@ -7,8 +7,8 @@ clutter do with a quick grid search), used only to bias where the tree is
 steered: every edge is still a closed-loop flight of the vehicle, checked as
 before (:class:`rksp.planner.rkp.sampler.GuidedSampler` draws near it).
 
-- :func:`occupancy`: cells of ``CELL_M`` m (fewer depth layers where the
-  water is shallow) whose centre lies within the clearance plus half a cell
+- :func:`occupancy`: cells of ``CELL_M`` m (coarser on maps wider than
+  ``MAX_CELLS`` such cells; at least ``MIN_LAYERS`` in depth) whose centre lies within the clearance plus half a cell
   of an obstacle are blocked, obstacle by obstacle over the cells of its
   bounding box (exact distances to spheres, yawed boxes and vertical
   cylinders), so a thin wall still blocks a whole layer of cells;
@@ -34,6 +34,8 @@ from rksp.planner.core.scenario import Obstacle
 CELL_M = 10.0
 #: fewest depth layers of the grid
 MIN_LAYERS = 4
+#: most cells of the grid (the wavefront's cost grows with cells times layers of the wave)
+MAX_CELLS = 250_000
 #: m between two points of the guide returned
 SPACING_M = 10.0
 #: grid points ahead that :func:`taut` tries to see
@@ -52,9 +54,16 @@ class Grid:
 
     @classmethod
     def over(cls, low: np.ndarray, high: np.ndarray, cell: float = CELL_M) -> Grid:
+        """The grid of the box ``low``-``high`` (m): cells of ``cell`` m, coarser where
+        that would make more than ``MAX_CELLS`` (a wide map costs no more than a small
+        one), and at least ``MIN_LAYERS`` in depth."""
         extent = np.asarray(high, float) - np.asarray(low, float)
-        counts = np.maximum(np.ceil(extent / cell), 1).astype(int)
-        counts[2] = max(counts[2], MIN_LAYERS)
+        while True:
+            counts = np.maximum(np.ceil(extent / cell), 1).astype(int)
+            counts[2] = max(counts[2], MIN_LAYERS)
+            if counts.prod() <= MAX_CELLS:
+                break
+            cell *= 1.25
         return cls(np.asarray(low, float), extent / counts,
                    (int(counts[0]), int(counts[1]), int(counts[2])))
 

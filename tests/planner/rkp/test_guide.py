@@ -12,6 +12,7 @@ from rksp.planner.core.primitive_distance import PrimitiveDistance
 from rksp.planner.core.problem import PlanningProblem, build_problem
 from rksp.planner.core.scenario import Obstacle, builtin_scenario
 from rksp.planner.rkp.guide import (
+    MAX_CELLS,
     SPACING_M,
     Grid,
     Guide,
@@ -133,3 +134,12 @@ def test_the_planner_reports_its_guide_and_the_tree_as_it_ended() -> None:
     assert reports[-1].iterations == guided.stats.iterations
     plain = RKPlanner(problem, RKPSettings(seed=1, guide_bias=0.0)).solve(Deadline.after(30.0))
     assert plain.status is PlanStatus.EXACT and plain.stats.guide_m is None
+
+
+def test_a_wide_map_gets_a_coarser_grid_of_bounded_size() -> None:
+    small = Grid.over(np.zeros(3), np.array([1000.0, 1000.0, 100.0]))
+    assert small.shape == (100, 100, 10) and np.allclose(small.cell, 10.0)
+    wide = Grid.over(np.zeros(3), np.array([20_000.0, 20_000.0, 200.0]))
+    assert np.prod(wide.shape) <= MAX_CELLS and wide.cell[0] > 10.0
+    shallow = Grid.over(np.zeros(3), np.array([400.0, 400.0, 8.0]))
+    assert shallow.shape[2] == 4 and shallow.cell[2] == pytest.approx(2.0)
