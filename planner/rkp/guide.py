@@ -7,11 +7,12 @@ clutter do with a quick grid search), used only to bias where the tree is
 steered: every edge is still a closed-loop flight of the vehicle, checked as
 before (:class:`rksp.planner.rkp.sampler.GuidedSampler` draws near it).
 
-- :func:`occupancy`: cells of ``CELL_M`` m (coarser on maps wider than
-  ``MAX_CELLS`` such cells; at least ``MIN_LAYERS`` in depth) whose centre lies within the clearance plus half a cell
-  of an obstacle are blocked, obstacle by obstacle over the cells of its
-  bounding box (exact distances to spheres, yawed boxes and vertical
-  cylinders), so a thin wall still blocks a whole layer of cells;
+- :func:`occupancy`: cells of ``CELL_M`` m (coarser on maps of more than
+  ``MAX_CELLS`` such cells; at least ``MIN_LAYERS`` in depth) whose centre
+  lies within the clearance plus half a cell of an obstacle are blocked,
+  for all obstacles at once over the cells of their bounding boxes (exact
+  distances to spheres, yawed boxes and vertical cylinders), so a thin wall
+  still blocks a whole layer of cells;
 - :func:`grid_path`: a breadth-first wavefront from the goal cell over the
   26-connected free cells (numpy, one array step per layer of the wave),
   then the descent from the start cell;

@@ -45,10 +45,15 @@ def test_dynamic_missions_avoid_the_moving_obstacles(seed: int) -> None:
 
 def test_a_mission_without_an_initial_plan_says_why() -> None:
     _, problem = builtin("maze-like")
-    # 50 ms cannot reach the goal of the maze: the planner answers APPROXIMATE
+    # 50 ms cannot reach the goal of the maze: the planner answers APPROXIMATE (or, when
+    # the guide's grid search took most of it, TIMEOUT with no edge grown); either way the
+    # mission says so in the planner's words
     mission = fly_mission(problem, InProcessPlanner(problem, plan_budget=0.05), 0)
     assert mission.status is MissionStatus.PLAN_FAILED
-    assert mission.stats.reason is not None and "goal not reached" in mission.stats.reason
+    reason = mission.stats.reason
+    assert reason is not None
+    assert reason.startswith("goal not reached") or reason.startswith(
+        "no edge could be grown from the start"), reason
     payload = mission.to_json()
     assert payload["status"] == "PLAN_FAILED" and payload["executed"] == []
     assert payload["stats"]["reason"] == mission.stats.reason
