@@ -40,7 +40,7 @@ from rksp.planner.core.problem import Goal, PlanningProblem
 from rksp.planner.core.trajectory import PathFigures, Trajectory, Waypoints, concatenate
 from rksp.planner.rkp.guide import guide_path
 from rksp.planner.rkp.motion import MotionValidator
-from rksp.planner.rkp.sampler import GUIDE_SPREAD, GoalTarget, GuidedSampler, Sampler
+from rksp.planner.rkp.sampler import GoalTarget, GuidedSampler, Sampler
 from rksp.planner.rkp.steer import Steer
 from rksp.planner.rkp.tree import Tree
 
@@ -154,7 +154,6 @@ class RKPlanner:
         self.start = start or Start(self.sim.initial_state(problem.start_state))
         self.goal = goal or problem.goal
         self._sampler = sampler
-        self._guide_m: float | None = None       # the last search's guide length (m)
         self.steer = Steer(self.sim, motion or MotionValidator(problem.checker),
                            self.settings.step, self.goal)
 
@@ -185,8 +184,7 @@ class RKPlanner:
         if guide is None:
             return Sampler(sc.bounds_min, sc.bounds_max, self.goal, s.goal_bias), None
         room = np.maximum(known.distances(guide.points), 0.0) - known.clearance
-        spread = np.clip(0.5 * room, *GUIDE_SPREAD)
-        return (GuidedSampler(sc.bounds_min, sc.bounds_max, self.goal, guide, spread,
+        return (GuidedSampler(sc.bounds_min, sc.bounds_max, self.goal, guide, room,
                               s.goal_bias, s.guide_bias), round(guide.length, 1))
 
     def _stop(self, deadline: Deadline, iteration: int) -> StopReason | None:
@@ -205,7 +203,7 @@ class RKPlanner:
         s = self.settings
         started = time.perf_counter()
         reported = started
-        sampler, self._guide_m = self._new_sampler()
+        sampler, guide_m = self._new_sampler()
         rng = np.random.Generator(np.random.MT19937(s.seed))
         tree = Tree(np.asarray(self.start.closed_loop, dtype=float), cell=s.step)
         goal = self.goal.position
@@ -249,7 +247,7 @@ class RKPlanner:
             progress(RKPProgress(iteration, len(tree), round(best_distance, 3),
                                  round(elapsed, 3)))
         return self._result(tree, best, best_distance, iteration,
-                            stop or StopReason.GOAL_REACHED, elapsed)
+                            stop or StopReason.GOAL_REACHED, elapsed, guide_m)
 
     def _extend(self, tree: Tree, parent: int, target: np.ndarray
                 ) -> tuple[int | None, bool]:
@@ -262,13 +260,13 @@ class RKPlanner:
         return tree.add(parent, grown.edge, duration), grown.reached_goal
 
     def _result(self, tree: Tree, best: int, best_distance: float, iterations: int,
-                stop: StopReason, elapsed: float) -> RKPResult:
+                stop: StopReason, elapsed: float, guide_m: float | None) -> RKPResult:
         edges = tuple(e.states[:, :3] for e in tree.edges if e is not None)
 
         def stats(path: PathFigures | None) -> RKPStats:
             return RKPStats(self.settings.seed, self.settings.step, len(tree), iterations,
                             round(elapsed, 4), stop, round(best_distance, 3), path,
-                            guide_m=self._guide_m)
+                            guide_m=guide_m)
 
         if best == 0:
             return RKPResult(PlanStatus.TIMEOUT,

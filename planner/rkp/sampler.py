@@ -105,15 +105,17 @@ class GuidedSampler(Sampler):
     """:class:`Sampler` (goal bias, uniform otherwise) with a share ``guide_bias`` of the
     non-goal samples drawn about the points of ``guide`` (module docstring), from
     ``GUIDE_BEHIND`` behind to ``GUIDE_AHEAD`` ahead of the furthest one a vertex has
-    come within ``GUIDE_REACH`` m of; normal about the point, with each point's standard
-    deviation ``spread`` (k,) m; kept in the box."""
+    come within ``GUIDE_REACH`` m of; normal about the point, its standard deviation
+    half the point's free ``room`` (k,) m (its distance to obstacles beyond the
+    clearance) within ``GUIDE_SPREAD``; kept in the box."""
 
     def __init__(self, bounds_min: np.ndarray, bounds_max: np.ndarray, goal: Goal,
-                 guide: Guide, spread: np.ndarray, goal_bias: float = 0.1,
+                 guide: Guide, room: np.ndarray, goal_bias: float = 0.1,
                  guide_bias: float = 0.5) -> None:
         super().__init__(bounds_min, bounds_max, goal, goal_bias)
         self.guide = guide
-        self.spread = np.asarray(spread, dtype=float)
+        #: m, each guide point's standard deviation
+        self.spread = np.clip(0.5 * np.asarray(room, dtype=float), *GUIDE_SPREAD)
         self.guide_bias = guide_bias
         #: the furthest guide point a vertex has come near (index)
         self.progress = 0

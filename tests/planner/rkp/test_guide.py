@@ -99,14 +99,16 @@ def _guided() -> GuidedSampler:
     assert isinstance(problem, PlanningProblem)
     line = np.linspace([0.0, 0.0, 20.0], [800.0, 0.0, 20.0], 81)      # every 10 m
     return GuidedSampler(np.zeros(3), np.array([800.0, 400.0, 50.0]), problem.goal,
-                         Guide(line), np.full(81, 3.0), goal_bias=0.0, guide_bias=1.0)
+                         Guide(line), np.full(81, 10.0), goal_bias=0.0, guide_bias=1.0)
 
 
 def test_guided_samples_come_from_the_window_about_the_trees_progress() -> None:
     sampler = _guided()
+    sd = 5.0                                        # half the 10 m of room
+    assert np.allclose(sampler.spread, sd)
     rng = np.random.Generator(np.random.MT19937(0))
     xs = np.array([sampler.sample(rng).point[0] for _ in range(2000)])
-    assert xs.min() >= -4 * 3.0 - 1e-9 and xs.max() <= 10.0 * GUIDE_AHEAD + 4 * 3.0
+    assert xs.min() >= -4 * sd - 1e-9 and xs.max() <= 10.0 * GUIDE_AHEAD + 4 * sd
     # the furthest point within GUIDE_REACH (15 m): point 16, at x = 160 m, 8.9 m away
     sampler.observe(np.array([152.0, 4.0, 20.0]))
     assert sampler.progress == 16
@@ -117,8 +119,8 @@ def test_guided_samples_come_from_the_window_about_the_trees_progress() -> None:
     assert sampler.progress == 16
     xs = np.array([sampler.sample(rng).point[0] for _ in range(2000)])
     lo, hi = 10.0 * (16 - GUIDE_BEHIND), 10.0 * (16 + GUIDE_AHEAD)
-    assert xs.min() >= lo - 4 * 3.0 and xs.max() <= hi + 4 * 3.0
-    assert xs.min() < lo + 3.0 and xs.max() > hi - 3.0                # the whole window
+    assert xs.min() >= lo - 4 * sd and xs.max() <= hi + 4 * sd
+    assert xs.min() < lo + sd and xs.max() > hi - sd                  # the whole window
 
 
 def test_the_planner_reports_its_guide_and_the_tree_as_it_ended() -> None:
