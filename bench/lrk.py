@@ -95,7 +95,7 @@ def main() -> None:
     plans_flyable: list[bool] = []
     per_run: list[float] = []
     for run in range(args.repeat):
-        first = len(plan_ms["local_kinodynamic_planning"])
+        first = len(plan_ms.get("local_kinodynamic_planning", []))
         for name, refine in (("unknown-static", True), ("dynamic", False)):
             problem = _load(name)
             reached = safe = 0
@@ -125,7 +125,8 @@ def main() -> None:
                       flush=True)
             print(f"run {run} {name}: {safe}/{args.seeds} missions reached the goal"
                   f" collision-free ({reached} reached)\n")
-        this_run = plan_ms["local_kinodynamic_planning"][first:]
+        # .get: indexing the defaultdict would add an empty entry when no call used it
+        this_run = plan_ms.get("local_kinodynamic_planning", [])[first:]
         if this_run:
             per_run.append(float(np.percentile(this_run, 95)))
     if per_run:
