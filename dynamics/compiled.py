@@ -69,21 +69,41 @@ def _generate(function: ca.Function, directory: Path) -> Path:
     return directory / name
 
 
-def shared_object(function: ca.Function) -> Path | None:
-    """Compile ``function`` to a cached shared object; None when that is impossible."""
+def _target(function: ca.Function, source: Path, compiler: str, flags: tuple[str, ...]) -> Path:
+    """The cache file of ``function``'s ``source`` compiled with ``compiler`` ``flags``."""
+    digest = hashlib.sha256(source.read_bytes() + " ".join((compiler, *flags)).encode())
+    return cache_dir() / f"{function.name()}-{digest.hexdigest()[:20]}.so"
+
+
+def is_cached(function: ca.Function, optimisation: str = "-O3") -> bool:
+    """Whether ``function`` compiled with ``optimisation`` is in the cache (so that
+    :func:`compile_function` only loads it), or cannot be compiled at all (it falls
+    back at once)."""
+    compiler = _compiler()
+    if compiler is None:
+        return True
+    with tempfile.TemporaryDirectory() as tmp:
+        source = _generate(function, Path(tmp))
+        return _target(function, source, compiler, (optimisation, *FLAGS[1:])).exists()
+
+
+def shared_object(function: ca.Function, optimisation: str = "-O3") -> Path | None:
+    """Compile ``function`` to a cached shared object; None when that is impossible.
+
+    ``optimisation``: the compiler's optimisation flag (``-O1`` compiles the large
+    derivative functions of the OCP in seconds where ``-O3`` takes minutes)."""
     compiler = _compiler()
     if compiler is None:
         LOG.warning("no C compiler found: %s runs on the CasADi VM", function.name())
         return None
     with tempfile.TemporaryDirectory() as tmp:
         source = _generate(function, Path(tmp))
-        text = source.read_bytes()
-        digest = hashlib.sha256(text + " ".join((compiler, *FLAGS)).encode()).hexdigest()[:20]
-        target = cache_dir() / f"{function.name()}-{digest}.so"
+        flags = (optimisation, *FLAGS[1:])
+        target = _target(function, source, compiler, flags)
         if not target.exists():
             target.parent.mkdir(parents=True, exist_ok=True)
             partial = target.with_suffix(f".{os.getpid()}.tmp")
-            result = subprocess.run([compiler, *FLAGS, str(source), "-o", str(partial)],
+            result = subprocess.run([compiler, *flags, str(source), "-o", str(partial)],
                                     capture_output=True, text=True, check=False)
             if result.returncode != 0:
                 LOG.warning("compiling %s failed, using the CasADi VM: %s",
@@ -124,15 +144,17 @@ def cache_limit() -> int:
     return int(text) if text.isdigit() and int(text) > 0 else 400
 
 
-def compile_function(function: ca.Function) -> tuple[ca.Function, str]:
-    """The function as compiled C when possible, else itself.
+def compile_function(function: ca.Function, optimisation: str = "-O3"
+                     ) -> tuple[ca.Function, str]:
+    """The function as compiled C (with the ``optimisation`` flag) when possible, else
+    itself.
 
     Returns
     -------
     function : a CasADi function with the same signature.
     backend : ``"compiled-c"`` or ``"casadi-vm"``.
     """
-    library = shared_object(function)
+    library = shared_object(function, optimisation)
     if library is None:
         return function, VM_BACKEND
     return ca.external(function.name(), str(library)), C_BACKEND

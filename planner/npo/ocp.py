@@ -80,6 +80,8 @@ from rksp.dynamics.state import (
 from rksp.planner.core.deadline import Deadline
 from rksp.planner.core.problem import Goal
 from rksp.planner.npo.corridor import HalfSpaces
+from rksp.planner.npo.derivatives import interval_pieces, pieces_compiled
+from rksp.planner.npo.nlp_derivatives import Layout, hessian_function, jacobian_function
 from rksp.planner.npo.objective_terms import (
     OCPTerms,
     energy_cost,
@@ -113,6 +115,7 @@ class OCPShape:
     energy: bool = False
     current: CurrentField = STILL_WATER
     speed_band: bool = True
+    compiled_derivatives: bool = True
 
 
 @dataclass(frozen=True)
@@ -251,13 +254,19 @@ class MultipleShootingOCP:
         started = time.perf_counter()
         self.shape = shape
         n, slots = shape.nodes, shape.slots
-        Z, rates, T = ca.MX.sym("Z", NZ, n + 1), ca.MX.sym("R", NU, n), ca.MX.sym("T")
-        par = {"x_start": ca.MX.sym("x_start", NX), "u_start": ca.MX.sym("u_start", NU),
-               "goal": ca.MX.sym("goal", 3), "goal_r": ca.MX.sym("goal_r"),
-               "normals": ca.MX.sym("normals", 3 * slots, n + 1),
-               "offsets": ca.MX.sym("offsets", slots, n + 1),
-               "drifts": ca.MX.sym("drifts", slots, n + 1),
-               "terms": ca.MX.sym("terms", 5)}
+        sizes_w = (NZ * (n + 1), NU * n, 1)
+        w = ca.MX.sym("w", sum(sizes_w))
+        Z = ca.reshape(w[:sizes_w[0]], NZ, n + 1)
+        rates = ca.reshape(w[sizes_w[0]:sizes_w[0] + sizes_w[1]], NU, n)
+        T = w[-1]
+        parts = (("x_start", NX, 1), ("u_start", NU, 1), ("goal", 3, 1), ("goal_r", 1, 1),
+                 ("normals", 3 * slots, n + 1), ("offsets", slots, n + 1),
+                 ("drifts", slots, n + 1), ("terms", 5, 1))
+        params = ca.MX.sym("p", sum(rows * cols for _, rows, cols in parts))
+        par, at = {}, 0
+        for name, rows, cols in parts:
+            par[name] = ca.reshape(params[at:at + rows * cols], rows, cols)
+            at += rows * cols
         self.constraints = _constraints(shape, Z, rates, T, par)
         sizes = [row.size for row in self.constraints]
         ends = np.cumsum([0, *sizes])
@@ -267,15 +276,19 @@ class MultipleShootingOCP:
                                    for row in self.constraints]).astype(float)
         self.ubg = np.concatenate([np.broadcast_to(row.upper, row.size)
                                    for row in self.constraints]).astype(float)
-        w = ca.vertcat(ca.vec(Z), ca.vec(rates), T)
-        params = ca.vertcat(par["x_start"], par["u_start"], par["goal"], par["goal_r"],
-                            ca.vec(par["normals"]), ca.vec(par["offsets"]), ca.vec(par["drifts"]),
-                            par["terms"])
         self._layout = (NZ * (n + 1), NU * n)
         self._callback = DeadlineCallback(w.numel(), int(ends[-1]), params.numel())
-        nlp = {"x": w, "f": _objective(shape, Z, rates, T, par["terms"]),
-               "g": ca.vertcat(*(row.expression for row in self.constraints)), "p": params}
-        self.solver = ca.nlpsol("npo", "ipopt", nlp, _ipopt_options(self._callback))
+        g = ca.vertcat(*(row.expression for row in self.constraints))
+        nlp = {"x": w, "f": _objective(shape, Z, rates, T, par["terms"]), "g": g, "p": params}
+        options = _ipopt_options(self._callback)
+        self.derivatives = "casadi"
+        if shape.compiled_derivatives:
+            layout = Layout(n, shape.substeps, slots, self._rows, int(ends[-1]))
+            pieces = interval_pieces(shape.vehicle, shape.current, shape.substeps, W_FIN, W_RATE)
+            options["jac_g"] = jacobian_function(layout, pieces, w, params, g)
+            options["hess_lag"] = hessian_function(layout, pieces, w, params, shape.energy)
+            self.derivatives = pieces.backend
+        self.solver = ca.nlpsol("npo", "ipopt", nlp, options)
         self.build_time = time.perf_counter() - started
 
     def _surge_at_start(self, x_start: np.ndarray) -> float:
@@ -373,7 +386,20 @@ def ocp_built(shape: OCPShape) -> bool:
     return shape in _BUILT
 
 
-def build_estimate_s(nodes: int) -> float:
-    """s, about how long a solver of ``nodes`` intervals takes to build (measured on a
-    2-core Xeon: 0.50 s at 48 intervals, 0.74 s at 192, 1.26 s at 320)."""
-    return 0.4 + 0.003 * nodes
+#: s, compiling an interval's pieces the first time on a machine (13 s measured on a
+#: 2-core Xeon, with room for a loaded one)
+PIECES_COMPILE_S = 20.0
+
+
+def build_estimate_s(shape: OCPShape) -> float:
+    """s, about how long building the solver of ``shape`` takes: 0 when this process has
+    built it, else the NLP's construction (0.31 s at 48 intervals, 0.55 s at 320 on a
+    2-core Xeon) plus, when its compiled pieces are not in the cache yet,
+    ``PIECES_COMPILE_S``."""
+    if ocp_built(shape):
+        return 0.0
+    estimate = 0.3 + 0.001 * shape.nodes
+    if shape.compiled_derivatives and not pieces_compiled(
+            shape.vehicle, shape.current, shape.substeps, W_FIN, W_RATE):
+        estimate += PIECES_COMPILE_S
+    return estimate

@@ -41,7 +41,6 @@ from rksp.planner.npo.ocp import (
     OCPTerms,
     WarmStart,
     build_estimate_s,
-    ocp_built,
     ocp_for,
 )
 
@@ -178,10 +177,11 @@ def refine(problem: PlanningProblem, warm: Trajectory, u_start: np.ndarray, dead
     guess = _warm_start(warm, nodes)
     n = guess.nodes
     shape = ocp_shape(problem, n)
-    if not ocp_built(shape) and deadline.remaining() < build_estimate_s(n):
+    estimate = build_estimate_s(shape)
+    if deadline.remaining() < estimate:
         # the build cannot be interrupted: started now, it would run past the deadline
         return _ended(out_of_time, f"too little time left to build the solver of {n}"
-                      f" intervals (about {build_estimate_s(n):.1f} s)", limit, n)
+                      f" intervals (about {estimate:.1f} s)", limit, n)
     built = time.perf_counter()
     ocp = ocp_for(shape)
     build_s = time.perf_counter() - built

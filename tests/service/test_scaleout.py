@@ -104,16 +104,17 @@ def test_plan_through_a_replan_through_b(topology: Topology,
     assert answer.status_code == 200, answer.text
     assert answer.json()["status"] == "REPLANNED", answer.json()["stats"]
     assert answer.json()["version"] == 3
-    # replica A sees B's version at once: the session is in Redis
+    # replica A sees B's version at once: the session is in Redis (4 once the repaired
+    # plan's refinement, done by a worker, has landed)
     latest = httpx.get(f"{topology.url('a')}/plans/{planned['plan_id']}", timeout=30.0)
-    assert latest.json()["version"] == 3
+    assert latest.json()["version"] in (3, 4)
 
 
 def test_b_serves_the_session_when_a_is_gone(topology: Topology,
                                              planned: dict[str, Any]) -> None:
     topology.replicas["a"].stop()
     latest = httpx.get(f"{topology.url('b')}/plans/{planned['plan_id']}", timeout=30.0)
-    assert latest.status_code == 200 and latest.json()["version"] == 3
+    assert latest.status_code == 200 and latest.json()["version"] in (3, 4)
     stale = httpx.post(f"{topology.url('b')}/replan", timeout=60.0, json={
         "plan_id": planned["plan_id"], "version": 2, "t": 50.0, "remove": ["drop"]})
     assert stale.status_code == 409

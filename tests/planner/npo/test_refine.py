@@ -180,7 +180,8 @@ def test_a_solver_build_that_cannot_end_in_time_is_not_started(
     assert nodes not in NODE_COUNTS and not ocp_built(ocp_shape(problem, nodes))
     u_start = sim.initial_state(problem.start_state)[NX:NX + 3]
     refinement = refine(problem, result.trajectory, u_start,
-                        Deadline.after(0.5 * build_estimate_s(nodes)), nodes=nodes)
+                        Deadline.after(0.5 * build_estimate_s(ocp_shape(problem, nodes))),
+                        nodes=nodes)
     assert refinement.status is RefineStatus.OUT_OF_TIME and refinement.trajectory is None
     assert refinement.stats.reason.startswith("too little time left to build the solver")
     assert refinement.stats.build_s is None and not ocp_built(ocp_shape(problem, nodes))
