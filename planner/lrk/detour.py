@@ -7,7 +7,9 @@ autopilot flies one in a single simulation.  The section leaves the plan
 ``DETOUR_RUNUP`` m of path before CP1 (at LS if that is later), bumpless, and
 the rate- and pitch-limited line-of-sight autopilot flies it through a route's
 waypoints until it is within ``DETOUR_CAPTURE`` m and ``DETOUR_HEADING`` rad of
-the plan at the route's end.  The routes (at most ``DETOUR_FLIGHTS`` flown):
+the plan at the route's end, or in the mission's goal region where the route
+ends with the plan (a contact dropped near the goal leaves no plan to return
+to).  The routes (at most ``DETOUR_FLIGHTS`` flown):
 
 - the plan's path shifted aside, up or down, shortest first
   (:mod:`rksp.planner.lrk.shift`): where obstacles have piled up beside the
@@ -141,7 +143,7 @@ def detours(builder: SectionBuilder, plan: Trajectory, ls: int, cp1: int, cp2: i
     """The detours (module docstring) that keep clear, route by route
     (:func:`_routes`), at most ``DETOUR_FLIGHTS`` flown and none after ``deadline``:
     each section (its times from 0, as a local tree's), the plan sample it leaves at
-    and the one it ends at."""
+    and the one it ends at (the plan's last: the section ends in the goal region)."""
     start, lead = _departure(plan, ls, cp1)
     checker = builder.checker(static)
     clearance = builder.problem.scenario.clearance
@@ -151,8 +153,9 @@ def detours(builder: SectionBuilder, plan: Trajectory, ls: int, cp1: int, cp2: i
         if deadline.expired():
             return
         s0, t0 = builder.root(plan, leave), float(plan.t[leave])
-        goal = Goal(plan.states[end, :3].copy(), DETOUR_CAPTURE, float(plan.states[end, 5]),
-                    DETOUR_HEADING)
+        goal = (builder.problem.goal if end == len(plan.t) - 1 else
+                Goal(plan.states[end, :3].copy(), DETOUR_CAPTURE, float(plan.states[end, 5]),
+                     DETOUR_HEADING))
         route = np.vstack([plan.states[leave, :3], points, goal.position])
         length = float(np.linalg.norm(np.diff(route, axis=0), axis=1).sum())
         flight = WaypointFollower(builder.los, checker, goal).fly(

@@ -228,20 +228,21 @@ class Replanner:
             reason = Rejection("conflict sooner than the reaction time")
             tried += [(ReplanMethod.LOCAL_KINODYNAMIC_PLANNING, reason),
                       (ReplanMethod.LOCAL_TREE_PATH_EXTRACTION, reason)]
-        elif np.linalg.norm(c.plan.states[c.lg, :3] - sc.goal_position) <= (
-                sc.goal_radius + LG_OFFSET):
-            # near the end of the plan the local goal is the mission's goal itself
-            tried.append((ReplanMethod.LOCAL_KINODYNAMIC_PLANNING,
-                          self._to_goal(c.plan, ls, c.static, c.moving, call.local, call,
-                                        c.hints)))
         else:
             if self.detour:
                 tried.append((ReplanMethod.AUTOPILOT_DETOUR, self._detour(c, ls, call)))
                 if isinstance(tried[-1][1], Trajectory):
                     return tried
-            tried += self._local_methods(c, c.plan, ls, call.local, call,
-                                         (ReplanMethod.LOCAL_KINODYNAMIC_PLANNING,
-                                          ReplanMethod.LOCAL_TREE_PATH_EXTRACTION))
+            if np.linalg.norm(c.plan.states[c.lg, :3] - sc.goal_position) <= (
+                    sc.goal_radius + LG_OFFSET):
+                # near the end of the plan the local goal is the mission's goal itself
+                tried.append((ReplanMethod.LOCAL_KINODYNAMIC_PLANNING,
+                              self._to_goal(c.plan, ls, c.static, c.moving, call.local, call,
+                                            c.hints)))
+            else:
+                tried += self._local_methods(c, c.plan, ls, call.local, call,
+                                             (ReplanMethod.LOCAL_KINODYNAMIC_PLANNING,
+                                              ReplanMethod.LOCAL_TREE_PATH_EXTRACTION))
         if any(isinstance(outcome, Trajectory) for _, outcome in tried):
             return tried
         evasive = self.sections.evasive(c.plan, c.t_now, c.cp1, c.static, c.moving)
@@ -262,15 +263,19 @@ class Replanner:
                                      " flown back onto the plan")
 
         def join(start: int, end: int) -> Callable[[Trajectory], Outcome]:
+            if end == len(c.plan.t) - 1:      # the section ends in the goal region
+                return lambda piece: self._joined_at_goal(c.plan, start, piece, c.static,
+                                                          c.moving)
             return lambda piece: self.sections.rejoin(c.plan, start, piece, c.plan, end,
                                                       c.static, c.moving)
 
         for section, start, end in detours(self.sections, c.plan, ls, c.cp1, c.cp2,
                                            c.detours.chains, c.lg, c.static, c.moving,
                                            call.local):
+            at_goal = self.problem.goal if end == len(c.plan.t) - 1 else None
             outcome = self._finish(section, float(c.plan.t[start]),
                                    self.sections.actuators(c.plan, start), call,
-                                   join(start, end), c.static, c.moving)
+                                   join(start, end), c.static, c.moving, at_goal)
             if isinstance(outcome, Trajectory) or call.local.expired():
                 break
         return outcome

@@ -15,7 +15,10 @@ pitch-rate-limited autopilot rounds their corners within a few metres.  A route
 counts only if its points keep ``CHORD_ALLOWANCE`` m more than the clearance
 from every known obstacle, and up to ``SHIFT_MARGIN`` m more again in
 proportion to their shift, and stay in bounds, so the line-of-sight flight
-that cuts its corners keeps clear too.
+that cuts its corners keeps clear too.  Routes that come within ``BOUND_ROOM``
+m of the bounds (just under the surface, say, after going over an obstacle)
+are tried after all those that keep more room, shortest first within each
+group: the next contact dropped on such a route can leave no way around.
 """
 
 from __future__ import annotations
@@ -43,13 +46,15 @@ SHIFT_TAIL = 45.0        # m of unshifted path after the ramp back, before the r
 CHORD_ALLOWANCE = 0.5    # m a polyline between checked points may come nearer than they
 RAMP_MIN = 30.0          # m, shortest ramp
 DEPTH_SLOPE = 0.17       # slope (rise over run) of a vertical ramp: 9.6 deg, the limit 12
+BOUND_ROOM = 5.0         # m from the bounds below which a route is tried last
 
 
 @dataclass(frozen=True)
 class Route:
     """A detour's route: its waypoints (k, 3) m after the first one, the plan samples it
     leaves at and ends on, its length (m) and its (largest) shift (m) along ``axis``:
-    "side" or "depth" (a shifted route or a lattice route)."""
+    "side" or "depth" (a shifted route or a lattice route); ``cramped``: it comes within
+    ``BOUND_ROOM`` m of the bounds."""
 
     waypoints: np.ndarray
     start: int
@@ -57,6 +62,7 @@ class Route:
     length: float
     offset: float
     axis: str
+    cramped: bool = False
 
 
 def offset_directions(plan: Trajectory, index: np.ndarray, axis: str) -> np.ndarray:
@@ -99,6 +105,11 @@ def _clear(checker: ValidityChecker, points: np.ndarray, factor: np.ndarray) -> 
     return bool((checker.distances(points) > need).all())
 
 
+def _room(checker: ValidityChecker, points: np.ndarray) -> float:
+    """m, the least distance of ``points`` (k, 3) to the bounds' faces (negative outside)."""
+    return float(np.minimum(points - checker.bounds_min, checker.bounds_max - points).min())
+
+
 def _candidate(plan: Trajectory, first: int, arc: np.ndarray, start_s: float,
                span: tuple[float, float], direction: np.ndarray, offset: float, axis: str,
                ramp: float) -> tuple[int, np.ndarray, np.ndarray, int] | None:
@@ -139,13 +150,15 @@ def shifted_routes(plan: Trajectory, first: int, start: int, cp1: int, cp2: int,
         if found is not None:
             leave, path, factor, last = found
             length = float(np.linalg.norm(np.diff(path[::10], axis=0), axis=1).sum())
-            candidates.append((length, offset, axis, leave, path, factor, last))
-    for length, offset, axis, leave, path, factor, last in sorted(candidates,
-                                                                  key=lambda c: c[0]):
+            cramped = _room(checker, path) < BOUND_ROOM
+            candidates.append((cramped, length, offset, axis, leave, path, factor, last))
+    for cramped, length, offset, axis, leave, path, factor, last in sorted(
+            candidates, key=lambda c: c[:2]):
         along = arc[leave:last + 1] - arc[leave]
         at = np.r_[np.searchsorted(along, np.arange(0.0, along[-1], SHIFT_CHECK)),
                    len(along) - 1]
         if _clear(checker, path[at], factor[at]):
             marks = np.searchsorted(along, np.arange(SHIFT_SPACING,
                                                      along[-1] - SHIFT_SPACING, SHIFT_SPACING))
-            yield Route(path[marks], first + leave, first + last, length, offset, axis)
+            yield Route(path[marks], first + leave, first + last, length, offset, axis,
+                        cramped)

@@ -54,8 +54,12 @@ def test_shifted_routes_pass_a_sphere_on_the_path_shortest_first() -> None:
     start = int(np.searchsorted(plan.states[:, 0], plan.states[cp1, 0] - 100.0))
     routes = list(shifted_routes(plan, start, start, cp1, cp2, checker, TURN_RADIUS))
     assert routes, "a lone sphere in open water must leave a shifted route"
-    lengths = [r.length for r in routes]
-    assert lengths == sorted(lengths)
+    # those that keep room from the bounds first (here: beside it, not over or under
+    # it, which brings them within 5 m of the surface or the floor), shortest first
+    order = [(r.cramped, r.length) for r in routes]
+    assert order == sorted(order)
+    assert not routes[0].cramped and any(r.cramped for r in routes)
+    assert all(r.axis == "depth" for r in routes if r.cramped)
     # the 10 m shift is not enough for a 10 m sphere plus clearance; the first is wider
     assert abs(routes[0].offset) > 10.0 + CLEARANCE
     for route in routes:
