@@ -87,12 +87,15 @@ class Refinement:
     stats: RefineStats
 
 
-def ocp_shape(problem: PlanningProblem, nodes: int) -> OCPShape:
-    """The OCP shape of ``problem`` with ``nodes`` intervals (its cost: the objective's)."""
+def ocp_shape(problem: PlanningProblem, nodes: int, compiled_derivatives: bool = True
+              ) -> OCPShape:
+    """The OCP shape of ``problem`` with ``nodes`` intervals (its cost: the objective's;
+    ``compiled_derivatives`` False: CasADi's automatic derivatives, for comparison)."""
     objective = problem.objective
     low, high = objective.speed_band(problem.vehicle)
     return OCPShape(problem.vehicle, nodes, 2 * SLOTS, SUBSTEPS, objective.minimises_energy,
-                    problem.current, math.isfinite(low) or math.isfinite(high))
+                    problem.current, math.isfinite(low) or math.isfinite(high),
+                    compiled_derivatives)
 
 
 def ocp_terms(problem: PlanningProblem) -> OCPTerms:
@@ -161,14 +164,16 @@ def _ended(status: RefineStatus, reason: str, limit: float | None, nodes: int | 
 
 
 def refine(problem: PlanningProblem, warm: Trajectory, u_start: np.ndarray, deadline: Deadline,
-           nodes: int | None = None, moving: Sequence[MovingObstacle] = (), t0: float = 0.0
-           ) -> Refinement:
+           nodes: int | None = None, moving: Sequence[MovingObstacle] = (), t0: float = 0.0,
+           compiled_derivatives: bool = True) -> Refinement:
     """Multiple-shooting refinement of ``warm`` (from ``problem``'s start, actuators at
     ``u_start``: rad, rad, N) within ``deadline``; see the module docstring.
 
     ``nodes``: shooting intervals (default: one per ``NODE_SPACING`` s, 10 to 600);
     ``moving``: obstacles kept clear of at the nodes' times, the start being at ``t0`` s
-    (the certificate checks the static obstacles; moving ones are the caller's check).
+    (the certificate checks the static obstacles; moving ones are the caller's check);
+    ``compiled_derivatives`` False: IPOPT gets CasADi's automatic derivatives instead
+    (the reference ``bench.derivatives`` compares with).
     """
     limit = _limit(deadline)
     out_of_time = RefineStatus.OUT_OF_TIME
@@ -176,7 +181,7 @@ def refine(problem: PlanningProblem, warm: Trajectory, u_start: np.ndarray, dead
         return _ended(out_of_time, "the deadline passed before the solver build", limit)
     guess = _warm_start(warm, nodes)
     n = guess.nodes
-    shape = ocp_shape(problem, n)
+    shape = ocp_shape(problem, n, compiled_derivatives)
     estimate = build_estimate_s(shape)
     if deadline.remaining() < estimate:
         # the build cannot be interrupted: started now, it would run past the deadline
