@@ -108,6 +108,8 @@ def run(plan: RunPlan, out: Path, fresh: bool = False,
     path = out / "latest.json"
     results = Results() if fresh else Results.load(path)
     version = code_version()
+    # runs of another code version are never reused, and the report leaves them out
+    results.runs = [r for r in results.runs if r.code_version == version]
     results.meta = {"code_version": version, "machine": machine(),
                     "plan": plan.__dict__, "ompl_driver": str(driver() or "not built"),
                     "ompl_python": ompl_version() or "not installed",
