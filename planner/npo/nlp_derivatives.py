@@ -91,14 +91,15 @@ class Placement:
     sources: list[np.ndarray] = field(default_factory=list)
     coefficients: list[np.ndarray] = field(default_factory=list)
 
-    def add(self, rows: np.ndarray, cols: np.ndarray, sources: np.ndarray,
+    def add(self, rows: np.ndarray | int, cols: np.ndarray | int, sources: np.ndarray | int,
             coefficients: np.ndarray | float = 1.0) -> None:
-        """Place ``sources`` (indices into the source vector) at ``rows``, ``cols``."""
-        rows, cols, sources = np.broadcast_arrays(rows, cols, sources)
-        self.rows.append(rows.ravel())
-        self.cols.append(cols.ravel())
-        self.sources.append(sources.ravel())
-        self.coefficients.append(np.broadcast_to(coefficients, rows.shape).ravel().astype(float))
+        """Place ``sources`` (indices into the source vector) at ``rows``, ``cols``
+        (broadcast together)."""
+        r, c, src = np.broadcast_arrays(rows, cols, sources)
+        self.rows.append(r.ravel())
+        self.cols.append(c.ravel())
+        self.sources.append(src.ravel())
+        self.coefficients.append(np.broadcast_to(coefficients, r.shape).ravel().astype(float))
 
     def matrix(self, source: ca.MX) -> ca.MX:
         """The sparse matrix of ``source``'s values placed (summed where they meet)."""
@@ -139,52 +140,37 @@ def _parameter_starts(layout: Layout) -> dict[str, int]:
     return starts
 
 
-def jacobian_function(layout: Layout, pieces: IntervalPieces, w: ca.MX, p: ca.MX,
-                      g: ca.MX) -> ca.Function:
-    """``nlp_jac_g: (x, p) -> (g, jac_g_x)`` of the NLP whose constraints are ``g``."""
-    n, m, slots = layout.nodes, layout.substeps, layout.slots
-    Z, rates, T = _unpack(layout, w)
-    h, starts = T / n, _parameter_starts(layout)
-    terms = p[starts["terms"]:starts["terms"] + 5]
-    mapped = interval_jacobian(pieces, m).map(n, "thread", 2)
-    gap, node, inner = mapped(Z[:, :n], rates, ca.repmat(h, 1, n), ca.DM(np.arange(n)).T,
-                              ca.repmat(terms, 1, n))
-    last = ca.densify(pieces.compiled.sample(Z[:, n], h, n, terms)[1])
-    goal = 2.0 * (Z[:3, n] - p[starts["goal"]:starts["goal"] + 3])
-    blocks = [ca.vec(gap), ca.vec(node), ca.vec(inner), ca.vec(last), goal, p, ca.DM(1.0)]
-    offsets = np.cumsum([0] + [int(b.numel()) for b in blocks])
-    source = {"gap": offsets[0], "node": offsets[1], "inner": offsets[2], "last": offsets[3],
-              "goal": offsets[4], "p": offsets[5], "one": offsets[6]}
-    symbolic = interval_jacobian(pieces, m, symbolic=True)
-    place = Placement((layout.n_g, layout.n_w))
+def _place_interval_rows(place: Placement, layout: Layout, symbolic: ca.Function,
+                         source: dict[str, int]) -> None:
+    """The interval blocks' entries: the gaps ``z_{k+1} - z_m(y_k)`` and the sample rows
+    at the nodes (the last one's included) and between them."""
+    n, m = layout.nodes, layout.substeps
     k = np.arange(n)
     ycol = layout.y_columns(k)
-    # the gaps: z_{k+1} - z_m(y_k)
     gap_rows = layout.rows["dynamics_gaps"].start + NZ * k
     i, a = _structure(symbolic.sparsity_out(0))
     place.add(gap_rows[:, None] + i, ycol[:, a], source["gap"] + (NY * k[:, None] + a) * NZ + i,
               -layout.h_scale(ycol[:, a]))
     place.add(gap_rows[:, None] + np.arange(NZ), NZ * (k[:, None] + 1) + np.arange(NZ),
               source["one"])
-    # the sample rows at the nodes and between them
-    scol_all = layout.s_columns(np.arange(n + 1))
-    q, b = _structure(symbolic.sparsity_out(1))
-    for qq, bb in zip(q, b, strict=True):
-        rows = layout.sample_row(int(qq), np.arange(n + 1), 0)
-        if rows is None:
-            continue
-        sources = np.append(source["node"] + (NS * k + bb) * 5 + qq,
-                            source["last"] + bb * 5 + qq)
-        place.add(rows, scol_all[:, bb], sources, layout.h_scale(scol_all[:, bb]))
-    q, a = _structure(symbolic.sparsity_out(2))
-    for qq, aa in zip(q, a, strict=True):
-        j, row_q = int(qq) // 5 + 1, int(qq) % 5
-        rows = layout.sample_row(row_q, k, j)
-        if rows is None:
-            continue
-        place.add(rows, ycol[:, aa], source["inner"] + (NY * k + aa) * 5 * (m - 1) + qq,
-                  layout.h_scale(ycol[:, aa]))
-    # the linear rows and the goal
+    scol = layout.s_columns(np.arange(n + 1))
+    for q, b in zip(*_structure(symbolic.sparsity_out(1)), strict=True):
+        rows = layout.sample_row(int(q), np.arange(n + 1), 0)
+        if rows is not None:
+            sources = np.append(source["node"] + (NS * k + b) * 5 + q,
+                                source["last"] + b * 5 + q)
+            place.add(rows, scol[:, b], sources, layout.h_scale(scol[:, b]))
+    for q, a in zip(*_structure(symbolic.sparsity_out(2)), strict=True):
+        rows = layout.sample_row(int(q) % 5, k, int(q) // 5 + 1)
+        if rows is not None:
+            place.add(rows, ycol[:, a], source["inner"] + (NY * k + a) * 5 * (m - 1) + q,
+                      layout.h_scale(ycol[:, a]))
+
+
+def _place_linear_rows(place: Placement, layout: Layout, source: dict[str, int]) -> None:
+    """The start's identity, the clearance half-spaces (their normals and drifts are
+    parameters) and the goal's gradient."""
+    n, slots, starts = layout.nodes, layout.slots, _parameter_starts(layout)
     place.add(layout.rows["initial_state"].start + np.arange(NZ), np.arange(NZ), source["one"])
     s_, c_ = np.meshgrid(np.arange(slots), np.arange(3), indexing="ij")
     nodes = np.arange(n + 1)[:, None, None]
@@ -192,10 +178,32 @@ def jacobian_function(layout: Layout, pieces: IntervalPieces, w: ca.MX, p: ca.MX
     place.add(clear, NZ * nodes + c_[None],
               source["p"] + starts["normals"] + nodes * 3 * slots + 3 * s_[None] + c_[None])
     drift_rows = layout.rows["clearance"].start + nodes[:, :, 0] * slots + np.arange(slots)
-    place.add(drift_rows, np.array(layout.n_w - 1),
+    place.add(drift_rows, layout.n_w - 1,
               source["p"] + starts["drifts"] + nodes[:, :, 0] * slots + np.arange(slots), -1.0)
     place.add(np.full(3, layout.rows["goal"].start), NZ * n + np.arange(3),
               source["goal"] + np.arange(3))
+
+
+def jacobian_function(layout: Layout, pieces: IntervalPieces, w: ca.MX, p: ca.MX,
+                      g: ca.MX) -> ca.Function:
+    """``nlp_jac_g: (x, p) -> (g, jac_g_x)`` of the NLP whose constraints are ``g``."""
+    n = layout.nodes
+    Z, rates, T = _unpack(layout, w)
+    h, starts = T / n, _parameter_starts(layout)
+    terms = p[starts["terms"]:starts["terms"] + 5]
+    mapped = interval_jacobian(pieces, layout.substeps).map(n, "thread", 2)
+    gap, node, inner = mapped(Z[:, :n], rates, ca.repmat(h, 1, n), ca.DM(np.arange(n)).T,
+                              ca.repmat(terms, 1, n))
+    last = ca.densify(pieces.compiled.sample(Z[:, n], h, n, terms)[1])
+    goal = 2.0 * (Z[:3, n] - p[starts["goal"]:starts["goal"] + 3])
+    blocks = [ca.vec(gap), ca.vec(node), ca.vec(inner), ca.vec(last), goal, p, ca.DM(1.0)]
+    offsets = np.cumsum([0] + [int(b.numel()) for b in blocks])
+    source = dict(zip(("gap", "node", "inner", "last", "goal", "p", "one"),
+                      (int(o) for o in offsets[:-1]), strict=True))
+    place = Placement((layout.n_g, layout.n_w))
+    _place_interval_rows(place, layout, interval_jacobian(pieces, layout.substeps,
+                                                          symbolic=True), source)
+    _place_linear_rows(place, layout, source)
     jac = place.matrix(ca.vertcat(*blocks))
     return ca.Function("nlp_jac_g", [w, p], [g, jac], ["x", "p"], ["g", "jac_g_x"])
 

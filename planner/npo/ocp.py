@@ -46,7 +46,11 @@ when the solver is built.  The bounds on the variables depend on the call
 (bounds, warm start, trust).  The solver is built once per problem shape
 (vehicle, N, half-space slots) and cached; the start, goal, bounds and
 half-spaces are parameters.  IPOPT stops at the request's deadline (an
-iteration callback).  Build and solve times are reported separately.
+iteration callback).  Build and solve times are reported separately.  IPOPT's
+derivatives are the compiled interval blocks of
+:mod:`rksp.planner.npo.nlp_derivatives` (``compiled_derivatives=False``: CasADi's
+automatic derivatives of the same ``f`` and ``g``, the reference they are
+tested and benchmarked against).
 """
 
 from __future__ import annotations
@@ -244,6 +248,28 @@ def _ipopt_options(callback: DeadlineCallback) -> dict[str, Any]:
             "ipopt.mu_strategy": "adaptive", "iteration_callback": callback, **JIT_OPTIONS}
 
 
+def _decision_variables(n: int) -> tuple[Expr, Expr, Expr, Expr]:
+    """``w`` = [vec Z, vec R, T] and its parts: node states over actuators Z (NZ x N+1),
+    actuator rates R (NU x N), final time T."""
+    w = ca.MX.sym("w", NZ * (n + 1) + NU * n + 1)
+    Z = ca.reshape(w[:NZ * (n + 1)], NZ, n + 1)
+    rates = ca.reshape(w[NZ * (n + 1):NZ * (n + 1) + NU * n], NU, n)
+    return w, Z, rates, w[-1]
+
+
+def _parameters(n: int, slots: int) -> tuple[Expr, dict[str, Expr]]:
+    """The parameter vector and its named parts (each column-major in it)."""
+    parts = (("x_start", NX, 1), ("u_start", NU, 1), ("goal", 3, 1), ("goal_r", 1, 1),
+             ("normals", 3 * slots, n + 1), ("offsets", slots, n + 1),
+             ("drifts", slots, n + 1), ("terms", 5, 1))
+    params = ca.MX.sym("p", sum(rows * cols for _, rows, cols in parts))
+    par, at = {}, 0
+    for name, rows, cols in parts:
+        par[name] = ca.reshape(params[at:at + rows * cols], rows, cols)
+        at += rows * cols
+    return params, par
+
+
 class MultipleShootingOCP:
     """A built DMS solver for one :class:`OCPShape`; call :meth:`solve` per problem.
 
@@ -254,19 +280,8 @@ class MultipleShootingOCP:
         started = time.perf_counter()
         self.shape = shape
         n, slots = shape.nodes, shape.slots
-        sizes_w = (NZ * (n + 1), NU * n, 1)
-        w = ca.MX.sym("w", sum(sizes_w))
-        Z = ca.reshape(w[:sizes_w[0]], NZ, n + 1)
-        rates = ca.reshape(w[sizes_w[0]:sizes_w[0] + sizes_w[1]], NU, n)
-        T = w[-1]
-        parts = (("x_start", NX, 1), ("u_start", NU, 1), ("goal", 3, 1), ("goal_r", 1, 1),
-                 ("normals", 3 * slots, n + 1), ("offsets", slots, n + 1),
-                 ("drifts", slots, n + 1), ("terms", 5, 1))
-        params = ca.MX.sym("p", sum(rows * cols for _, rows, cols in parts))
-        par, at = {}, 0
-        for name, rows, cols in parts:
-            par[name] = ca.reshape(params[at:at + rows * cols], rows, cols)
-            at += rows * cols
+        w, Z, rates, T = _decision_variables(n)
+        params, par = _parameters(n, slots)
         self.constraints = _constraints(shape, Z, rates, T, par)
         sizes = [row.size for row in self.constraints]
         ends = np.cumsum([0, *sizes])
@@ -393,7 +408,7 @@ PIECES_COMPILE_S = 20.0
 
 def build_estimate_s(shape: OCPShape) -> float:
     """s, about how long building the solver of ``shape`` takes: 0 when this process has
-    built it, else the NLP's construction (0.31 s at 48 intervals, 0.55 s at 320 on a
+    built it, else the NLP's construction (0.52-0.56 s measured at 320 intervals on a
     2-core Xeon) plus, when its compiled pieces are not in the cache yet,
     ``PIECES_COMPILE_S``."""
     if ocp_built(shape):
