@@ -10,8 +10,13 @@ tree's branch nearest LG, continued towards the frontier local goal LG2
 further on); 3. reactive kinodynamic planning (an evasive edge from the
 current state, then a local tree from its end, the second local start SLS,
 to LG); 4. reactive-local tree path extraction (that tree's branch, towards
-LG2).  The local trees sample a box around the section with a share of
-their samples near detour points beside the conflict.  Every new section is
+LG2).  Before them the autopilot's detour (:mod:`rksp.planner.lrk.detour`);
+between 2 and 3, where no section of 1-2 rejoins the plan (earlier detours
+may have pushed it against the bounds), a local tree from LS to the mission's
+goal over the whole bounds, the plan's rest given up
+(``LOCAL_PLANNING_TO_GOAL``, with half the time left).  The local trees
+sample a box around the section with a share of their samples near detour
+points beside the conflict.  Every new section is
 spliced continuously in state and checked in space-time
 (:mod:`rksp.planner.lrk.sections`); if all fail, the safest checked fallback manoeuvre
 (:mod:`rksp.planner.lrk.fallback`), which says whether it is clear.
@@ -65,6 +70,7 @@ LG_RADIUS = 15.0         # m, local goal ball
 SWEEP_MARGIN = 40.0      # s around the conflict over which moving obstacles are swept
 LOCAL_MARGIN = 80.0      # m around the LS..LG section: the local tree's sampling box
 LOCAL_SHARE = 0.6        # share of the budget for methods 1-2 (the rest: 3-4)
+TO_GOAL_SHARE = 0.5      # share of what is left then for the local tree to the goal
 MAX_REPAIRS = 3          # conflicts repaired in one call, in order along the plan
 
 Outcome: TypeAlias = Trajectory | Rejection   # a plan, or why a method gave none
@@ -243,6 +249,12 @@ class Replanner:
                 tried += self._local_methods(c, c.plan, ls, call.local, call,
                                              (ReplanMethod.LOCAL_KINODYNAMIC_PLANNING,
                                               ReplanMethod.LOCAL_TREE_PATH_EXTRACTION))
+                if not any(isinstance(outcome, Trajectory) for _, outcome in tried):
+                    # boxed in beside the plan (pushed to the bounds by earlier detours,
+                    # say): give up its rest and plan to the goal from LS
+                    tried.append((ReplanMethod.LOCAL_PLANNING_TO_GOAL, self._to_goal(
+                        c.plan, ls, c.static, c.moving, call.deadline.share(TO_GOAL_SHARE),
+                        call, c.hints)))
         if any(isinstance(outcome, Trajectory) for _, outcome in tried):
             return tried
         evasive = self.sections.evasive(c.plan, c.t_now, c.cp1, c.static, c.moving)

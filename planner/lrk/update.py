@@ -33,6 +33,9 @@ class ReplanMethod(StrEnum):
     LOCAL_TREE_PATH_EXTRACTION = "local_tree_path_extraction"
     REACTIVE_KINODYNAMIC_PLANNING = "reactive_kinodynamic_planning"
     REACTIVE_LOCAL_TREE_PATH_EXTRACTION = "reactive_local_tree_path_extraction"
+    #: not a method of the seed: after methods 1-2 cannot rejoin the plan, a local tree
+    #: from LS to the mission's goal over the whole bounds (the plan's rest given up)
+    LOCAL_PLANNING_TO_GOAL = "local_planning_to_goal"
     FALLBACK = "fallback_manoeuvre"
     #: not a method of the seed: the plan's rest flown from the vehicle's measured state
     TRACK_BACK = "track_back_from_measured_state"

@@ -10,7 +10,7 @@ from rksp.dynamics.reference_numpy import rk4_step
 from rksp.dynamics.tracking import FineStepper, lqr_gain, path_frame_error, track_reference
 from rksp.planner.core.deadline import Deadline
 from rksp.planner.core.flyability import check_flyable
-from rksp.planner.core.outcome import RefineStatus, ReplanStatus
+from rksp.planner.core.outcome import RefineStatus, Rejection, ReplanStatus
 from rksp.planner.core.problem import PlanningProblem, build_problem
 from rksp.planner.core.scenario import builtin_scenario, parse_obstacle
 from rksp.planner.core.trajectory import Trajectory
@@ -148,6 +148,29 @@ def test_static_obstacle_on_the_path_is_avoided_by_method_1(setting: tuple) -> N
     assert result.method is ReplanMethod.LOCAL_KINODYNAMIC_PLANNING
     assert result.version == 2
     # unchanged up to LS, continuous in state through the splice
+    _assert_repaired(raw, traj, result.trajectory, result.stats.conflict.ls_t, [blocker])
+
+
+def test_when_no_section_rejoins_the_plan_a_local_tree_plans_to_the_goal(
+        setting: tuple, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Boxed in beside the plan (every local tree's section fails to rejoin it, as when
+    earlier detours have pushed the plan to the bounds), the re-planner gives up the
+    plan's rest and plans from LS to the goal: a repaired, clear plan ending in it."""
+    raw, problem, traj = setting
+    blocker = _sphere_on_path(traj, 250.0, 15.0, "new1")
+    update = ObstacleUpdate(static=(parse_obstacle(blocker, "new1"),))
+
+    def cannot_rejoin(self: Replanner, c: object, base: Trajectory, ls: int, deadline: object,
+                      call: object, names: tuple) -> list:
+        return [(name, Rejection("the plan cannot be tracked back onto")) for name in names]
+
+    monkeypatch.setattr(Replanner, "_local_methods", cannot_rejoin)
+    result = Replanner(problem, budget=20.0, detour=False).replan(traj, 1, 100.0, update)
+    assert result.status is ReplanStatus.REPLANNED
+    assert result.method is ReplanMethod.LOCAL_PLANNING_TO_GOAL
+    assert [a.method for a in result.tried] == [
+        ReplanMethod.LOCAL_KINODYNAMIC_PLANNING, ReplanMethod.LOCAL_TREE_PATH_EXTRACTION,
+        ReplanMethod.LOCAL_PLANNING_TO_GOAL]
     _assert_repaired(raw, traj, result.trajectory, result.stats.conflict.ls_t, [blocker])
 
 
@@ -423,22 +446,24 @@ def test_a_conflict_beyond_the_repairs_of_one_call_is_reported(setting: tuple) -
 def test_a_repair_whose_join_breaks_a_flight_limit_is_not_returned(setting: tuple) -> None:
     _, problem, traj = setting
     # here the third repair's every join (tracked back, approached then tracked, or the
-    # rest re-flown) breaks the pitch limit: the first two repairs are returned, the
-    # third conflict is left and reported, and the returned plan keeps every limit
+    # rest re-flown) breaks the pitch limit: those sections are refused with the reason,
+    # the plan's rest is given up and a local tree to the goal repairs it, and the
+    # returned plan keeps every limit
     blockers = [_sphere_on_path(traj, t, 8.0, f"b{i}")
                 for i, t in enumerate((220.0, 340.0, 460.0, 580.0))]
     static = tuple(parse_obstacle(b, b["id"]) for b in blockers)
     result = Replanner(problem, budget=20.0, refine=False, detour=False).replan(
         traj, 1, 100.0, ObstacleUpdate(static=static))
     assert result.status is ReplanStatus.REPLANNED, result.tried
-    assert [entry.succeeded for entry in result.tried].count(True) == 2
     refused = [entry for entry in result.tried if not entry.succeeded]
     assert refused and all(entry.reason for entry in refused)
     assert any("not flyable: pitch" in entry.reason for entry in refused)
-    assert result.stats.remaining_conflict is not None
+    last = result.tried[-1]
+    assert last.method is ReplanMethod.LOCAL_PLANNING_TO_GOAL and last.succeeded
     report = check_flyable(result.trajectory, problem, static=[*problem.scenario.obstacles,
                                                                *static])
-    assert set(report.failed) <= {"static_clearance"}      # only the conflict left
+    left = {"static_clearance"} if result.stats.remaining_conflict is not None else set()
+    assert set(report.failed) <= left                      # at most a conflict reported
     assert result.stats.flyability is not None
     assert result.stats.flyability.failed == report.failed
 
