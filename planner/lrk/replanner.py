@@ -227,8 +227,8 @@ class Replanner:
         return None, tried, figures
 
     def _methods(self, c: _Conflict, ls: int, call: CallRecord) -> Tried:
-        """The four methods of section 3.3 in order, until one gives a plan."""
-        sc = self.problem.scenario
+        """The four methods of section 3.3 in order (the detour before them, the local
+        tree to the goal between 2 and 3), until one gives a plan."""
         tried: Tried = []
         if ls >= c.cp1:
             reason = Rejection("conflict sooner than the reaction time")
@@ -239,22 +239,7 @@ class Replanner:
                 tried.append((ReplanMethod.AUTOPILOT_DETOUR, self._detour(c, ls, call)))
                 if isinstance(tried[-1][1], Trajectory):
                     return tried
-            if np.linalg.norm(c.plan.states[c.lg, :3] - sc.goal_position) <= (
-                    sc.goal_radius + LG_OFFSET):
-                # near the end of the plan the local goal is the mission's goal itself
-                tried.append((ReplanMethod.LOCAL_KINODYNAMIC_PLANNING,
-                              self._to_goal(c.plan, ls, c.static, c.moving, call.local, call,
-                                            c.hints)))
-            else:
-                tried += self._local_methods(c, c.plan, ls, call.local, call,
-                                             (ReplanMethod.LOCAL_KINODYNAMIC_PLANNING,
-                                              ReplanMethod.LOCAL_TREE_PATH_EXTRACTION))
-                if not any(isinstance(outcome, Trajectory) for _, outcome in tried):
-                    # boxed in beside the plan (pushed to the bounds by earlier detours,
-                    # say): give up its rest and plan to the goal from LS
-                    tried.append((ReplanMethod.LOCAL_PLANNING_TO_GOAL, self._to_goal(
-                        c.plan, ls, c.static, c.moving, call.deadline.share(TO_GOAL_SHARE),
-                        call, c.hints)))
+            tried += self._tree_methods(c, ls, call)
         if any(isinstance(outcome, Trajectory) for _, outcome in tried):
             return tried
         evasive = self.sections.evasive(c.plan, c.t_now, c.cp1, c.static, c.moving)
@@ -265,6 +250,27 @@ class Replanner:
         return tried + self._local_methods(c, base, sls, call.deadline, call,
                                            (ReplanMethod.REACTIVE_KINODYNAMIC_PLANNING,
                                             ReplanMethod.REACTIVE_LOCAL_TREE_PATH_EXTRACTION))
+
+    def _tree_methods(self, c: _Conflict, ls: int, call: CallRecord) -> Tried:
+        """Methods 1-2 from LS towards LG (near the plan's end, method 1 to the mission's
+        goal itself); where no section of theirs rejoins the plan, a local tree to the
+        goal (``LOCAL_PLANNING_TO_GOAL``)."""
+        sc = self.problem.scenario
+        if np.linalg.norm(c.plan.states[c.lg, :3] - sc.goal_position) <= (
+                sc.goal_radius + LG_OFFSET):
+            return [(ReplanMethod.LOCAL_KINODYNAMIC_PLANNING,
+                     self._to_goal(c.plan, ls, c.static, c.moving, call.local, call,
+                                   c.hints))]
+        tried = self._local_methods(c, c.plan, ls, call.local, call,
+                                    (ReplanMethod.LOCAL_KINODYNAMIC_PLANNING,
+                                     ReplanMethod.LOCAL_TREE_PATH_EXTRACTION))
+        if not any(isinstance(outcome, Trajectory) for _, outcome in tried):
+            # boxed in beside the plan (pushed to the bounds by earlier detours, say):
+            # give up its rest and plan to the goal from LS
+            tried.append((ReplanMethod.LOCAL_PLANNING_TO_GOAL, self._to_goal(
+                c.plan, ls, c.static, c.moving, call.deadline.share(TO_GOAL_SHARE), call,
+                c.hints)))
+        return tried
 
     def _detour(self, c: _Conflict, ls: int, call: CallRecord) -> Outcome:
         """The autopilot flies from before CP1 a route beside the conflict and back onto
