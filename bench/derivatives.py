@@ -28,9 +28,9 @@ from rksp.planner.core.objective import parse_objective
 from rksp.planner.core.outcome import Rejection
 from rksp.planner.core.problem import PlanningProblem
 from rksp.planner.core.trajectory import Trajectory
-from rksp.planner.npo.ocp import ocp_for
 from rksp.planner.npo.prune import prune
 from rksp.planner.npo.refine import Refinement, node_count, ocp_shape, refine
+from rksp.planner.npo.solver_cache import ocp_for
 from rksp.planner.pipeline import _as_plan
 from rksp.planner.rkp.planner import RKPlanner, RKPSettings
 

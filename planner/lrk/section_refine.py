@@ -30,8 +30,8 @@ from rksp.planner.core.validity import MovingObstacle, ValidityChecker
 from rksp.planner.lrk.conflict import find_conflict
 from rksp.planner.lrk.sections import SectionBuilder
 from rksp.planner.lrk.update import SectionRefinement
-from rksp.planner.npo.ocp import ocp_for
 from rksp.planner.npo.refine import NODE_SPACING, ocp_shape, refine
+from rksp.planner.npo.solver_cache import ocp_for
 
 SECTION_NODES = (12, 18, 24, 36)   # shooting intervals a section may get
 SECTION_GOAL_RADIUS = 5.0      # m around the section's end

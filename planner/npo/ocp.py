@@ -44,7 +44,8 @@ The constraints ``g`` are a table of named rows (:class:`Constraint`), in the
 order above; their bounds do not depend on the call and are assembled once
 when the solver is built.  The bounds on the variables depend on the call
 (bounds, warm start, trust).  The solver is built once per problem shape
-(vehicle, N, half-space slots) and cached; the start, goal, bounds and
+(vehicle, N, half-space slots) and cached
+(:mod:`rksp.planner.npo.solver_cache`); the start, goal, bounds and
 half-spaces are parameters.  IPOPT stops at the request's deadline (an
 iteration callback).  Build and solve times are reported separately.  IPOPT's
 derivatives are the compiled interval blocks of
@@ -57,7 +58,6 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from functools import lru_cache
 from typing import Any
 
 import casadi as ca
@@ -84,7 +84,7 @@ from rksp.dynamics.state import (
 from rksp.planner.core.deadline import Deadline
 from rksp.planner.core.problem import Goal
 from rksp.planner.npo.corridor import HalfSpaces
-from rksp.planner.npo.derivatives import interval_pieces, pieces_compiled
+from rksp.planner.npo.derivatives import interval_pieces
 from rksp.planner.npo.nlp_derivatives import Layout, hessian_function, jacobian_function
 from rksp.planner.npo.objective_terms import (
     OCPTerms,
@@ -381,40 +381,3 @@ class MultipleShootingOCP:
             interrupted=self._callback.stopped, ipopt_return=str(stats["return_status"]),
             iterations=int(stats.get("iter_count", -1)), build_s=self.build_time,
             solve_s=solve_time)
-
-
-#: the shapes whose solvers this process has built (an evicted one stays listed)
-_BUILT: set[OCPShape] = set()
-
-
-@lru_cache(maxsize=16)
-def ocp_for(shape: OCPShape) -> MultipleShootingOCP:
-    """The cached solver of a shape (built on first use; room for a worker's warm
-    whole-plan shapes beside the re-planning sections' own)."""
-    _BUILT.add(shape)
-    return MultipleShootingOCP(shape)
-
-
-def ocp_built(shape: OCPShape) -> bool:
-    """Whether this process has built the solver of ``shape`` (so :func:`ocp_for` takes
-    it from the cache, unless it was evicted since)."""
-    return shape in _BUILT
-
-
-#: s, compiling an interval's pieces the first time on a machine (13 s measured on a
-#: 2-core Xeon, with room for a loaded one)
-PIECES_COMPILE_S = 20.0
-
-
-def build_estimate_s(shape: OCPShape) -> float:
-    """s, about how long building the solver of ``shape`` takes: 0 when this process has
-    built it, else the NLP's construction (0.52-0.56 s measured at 320 intervals on a
-    2-core Xeon) plus, when its compiled pieces are not in the cache yet,
-    ``PIECES_COMPILE_S``."""
-    if ocp_built(shape):
-        return 0.0
-    estimate = 0.3 + 0.001 * shape.nodes
-    if shape.compiled_derivatives and not pieces_compiled(
-            shape.vehicle, shape.current, shape.substeps, W_FIN, W_RATE):
-        estimate += PIECES_COMPILE_S
-    return estimate

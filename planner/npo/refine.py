@@ -35,14 +35,8 @@ from rksp.planner.core.trajectory import Trajectory
 from rksp.planner.core.validity import MovingObstacle
 from rksp.planner.npo.certificate import Certificate, CertificateFigures, certify
 from rksp.planner.npo.corridor import interval_half_spaces
-from rksp.planner.npo.ocp import (
-    OCPShape,
-    OCPSolution,
-    OCPTerms,
-    WarmStart,
-    build_estimate_s,
-    ocp_for,
-)
+from rksp.planner.npo.ocp import OCPShape, OCPSolution, OCPTerms, WarmStart
+from rksp.planner.npo.solver_cache import build_estimate_s, ocp_for
 
 NODE_SPACING = 5.0           # s, target shooting interval
 #: the shooting-interval counts a plan may get (the nearest, in ratio, to one interval

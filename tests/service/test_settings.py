@@ -10,8 +10,8 @@ import pytest
 from rksp.planner.core.problem import PlanningProblem, build_problem
 from rksp.planner.core.scenario import builtin_scenario
 from rksp.planner.lrk.section_refine import SECTION_NODES
-from rksp.planner.npo.ocp import ocp_for
 from rksp.planner.npo.refine import node_count, ocp_shape
+from rksp.planner.npo.solver_cache import ocp_for
 from rksp.service.jobs import warm_up
 from rksp.service.settings import Settings, SettingsError
 

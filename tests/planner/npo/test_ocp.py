@@ -30,8 +30,8 @@ from rksp.planner.npo.ocp import (
     OCPShape,
     OCPSolution,
     WarmStart,
-    ocp_for,
 )
+from rksp.planner.npo.solver_cache import ocp_for
 
 P = VehicleParameters.default()
 TRIM = -P.Xuu * P.cruise_speed**2          # N, cruise thrust

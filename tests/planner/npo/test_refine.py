@@ -18,8 +18,8 @@ from rksp.planner.core.problem import PlanningProblem, build_problem
 from rksp.planner.core.scenario import builtin_scenario
 from rksp.planner.core.trajectory import Trajectory
 from rksp.planner.npo.follow import WaypointFollower
-from rksp.planner.npo.ocp import build_estimate_s, ocp_built, ocp_for
 from rksp.planner.npo.refine import NODE_COUNTS, node_count, ocp_shape, refine
+from rksp.planner.npo.solver_cache import build_estimate_s, ocp_built, ocp_for
 from rksp.planner.pipeline import plan
 from rksp.planner.rkp.planner import RKPSettings
 from tests.planner.npo import scenes
