@@ -280,8 +280,8 @@ class Replanner:
         outcome: Outcome = Rejection("none of the detours beside the conflict could be"
                                      " flown back onto the plan")
 
-        def join(start: int, end: int) -> Callable[[Trajectory], Outcome]:
-            if end == len(c.plan.t) - 1:      # the section ends in the goal region
+        def join(start: int, end: int, in_goal: bool) -> Callable[[Trajectory], Outcome]:
+            if in_goal:
                 return lambda piece: self._joined_at_goal(c.plan, start, piece, c.static,
                                                           c.moving)
             return lambda piece: self.sections.rejoin(c.plan, start, piece, c.plan, end,
@@ -290,10 +290,11 @@ class Replanner:
         for section, start, end in detours(self.sections, c.plan, ls, c.cp1, c.cp2,
                                            c.detours.chains, c.lg, c.static, c.moving,
                                            call.local):
-            at_goal = self.problem.goal if end == len(c.plan.t) - 1 else None
+            in_goal = end == len(c.plan.t) - 1     # the section ends in the goal region
             outcome = self._finish(section, float(c.plan.t[start]),
                                    self.sections.actuators(c.plan, start), call,
-                                   join(start, end), c.static, c.moving, at_goal)
+                                   join(start, end, in_goal), c.static, c.moving,
+                                   self.problem.goal if in_goal else None)
             if isinstance(outcome, Trajectory) or call.local.expired():
                 break
         return outcome
