@@ -2,7 +2,10 @@
 
 Run: ``.venv/bin/python -m bench.service`` (``--quick``: no maze-like and no
 16 clients, fewer plans and re-plans; ``--plans N`` plans at 1 client,
-``--rounds N`` re-plans per vehicle, ``--seed``, ``--time-budget``).
+``--rounds N`` re-plans per vehicle, ``--seed``, ``--time-budget``;
+``--replan-only``: only the /replan part; ``--dump FILE``: every answered
+re-plan's round, vehicle, latency, outcome, method and the server's own times,
+as JSON).
 
 Starts one real ``rksp serve`` in a subprocess (its own temporary data
 directory, ``RKSP_WORKERS=2``, a queue limit above the run's concurrency) and
@@ -38,6 +41,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import json
 import os
 import sys
 import tempfile
@@ -83,6 +87,8 @@ class Calls:
     #: re-plan's ``latency_ms``), and the answers' sizes (bytes)
     inner: list[float] = field(default_factory=list)
     sizes: list[int] = field(default_factory=list)
+    #: one record per answered re-plan (round, vehicle, latency, the answer's figures)
+    records: list[dict[str, Any]] = field(default_factory=list)
 
     def extra(self) -> list[float]:
         """s, each call's latency beyond the planner's own time."""
@@ -280,6 +286,12 @@ def _replans(url: str, vehicles: list[Vehicle], rounds: int, tag: str
                 calls.inner.append(float(answer["stats"].get("latency_ms", 0.0)) / 1000.0)
                 calls.sizes.append(len(response.content))
                 calls.count(answer["status"])
+                calls.records.append({
+                    "tag": tag, "round": k, "vehicle": i, "latency_ms": 1000.0 * latency,
+                    "status": answer["status"], "method": answer["method"],
+                    "lrk_ms": answer["stats"].get("latency_ms"),
+                    "worker_ms": answer["stats"].get("worker_ms"),
+                    "bytes": len(response.content)})
                 if k == 0:
                     firsts.append(latency)
             if answer["status"] != "STILL_VALID" and answer["section"]:
@@ -364,6 +376,10 @@ def main() -> None:
                         help="re-plans per vehicle (default 12, --quick 6)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--time-budget", type=float, default=30.0)
+    parser.add_argument("--replan-only", action="store_true",
+                        help="only the /replan part (its vehicles' plans, then the rounds)")
+    parser.add_argument("--dump", type=Path, default=None,
+                        help="write every answered re-plan's figures to this JSON file")
     args = parser.parse_args()
     n_plans = args.plans or (3 if args.quick else 5)
     rounds = args.rounds or (6 if args.quick else 12)
@@ -379,13 +395,60 @@ def main() -> None:
                                     "RKSP_WARM_NODE_COUNTS": ",".join(
                                         map(str, defaults.warm_node_counts))})
         try:
-            _run(server, n_plans, rounds, levels, args.seed, args.time_budget, args.quick)
+            if args.replan_only:
+                _run_replans(server, rounds, args.seed, args.time_budget, args.dump)
+            else:
+                _run(server, n_plans, rounds, levels, args.seed, args.time_budget,
+                     args.quick, args.dump)
         finally:
             server.stop()
 
 
+def _replan_phase(url: str, rounds: int, seed: int, budget: float, dump: Path | None
+                  ) -> tuple[Calls, list[float], Calls, list[float]]:
+    """The /replan part: 1 vehicle, then 4 at once (their plans first); each call's
+    figures written to ``dump`` when given."""
+    vehicles = _vehicles(url, 5, seed, budget)
+    one, one_first = _replans(url, vehicles[:1], rounds, "one")
+    four, four_first = _replans(url, vehicles[1:], rounds, "four")
+    if dump is not None:
+        dump.write_text(json.dumps(one.records + four.records, indent=1))
+    return one, one_first, four, four_first
+
+
+def _replan_summary(one: Calls, one_first: list[float], four: Calls,
+                    four_first: list[float]) -> None:
+    p95 = _pct(four.latencies, 95)
+    print(f"/replan p95 with 4 vehicles at once: {1000 * p95:.0f} ms; goal <"
+          f" {1000 * REPLAN_P95_GOAL_S:.0f} ms: "
+          + ("met" if p95 < REPLAN_P95_GOAL_S else "NOT met"))
+    others = sum(v for calls in (one, four) for k, v in calls.outcomes.items()
+                 if k != "REPLANNED")
+    later = _later(four, four_first)
+    print(f"  re-plans not REPLANNED: {others} of {len(one.latencies) + len(four.latencies)};"
+          f" each session's first call: 1 vehicle {1000 * one_first[0]:.0f} ms,"
+          f" 4 vehicles median {1000 * np.median(four_first):.0f} ms; later calls at 4"
+          f" vehicles p50 {1000 * _pct(later, 50):.0f} ms, p95 {1000 * _pct(later, 95):.0f} ms;"
+          f" 1 vehicle, latency beyond the re-planner's own time: median"
+          f" {1000 * _pct(one.extra(), 50):.0f} ms")
+
+
+def _run_replans(server: Server, rounds: int, seed: int, budget: float,
+                 dump: Path | None) -> None:
+    """``--replan-only``: the server, its vehicles' plans and the /replan rounds."""
+    server.start()
+    one, one_first, four, four_first = _replan_phase(server.url, rounds, seed, budget, dump)
+    print()
+    print(HEADER)
+    print(_row("/replan to the repaired plan", one, 1))
+    print(_row("/replan to the repaired plan", four, 4))
+    print(LEGEND)
+    _replan_summary(one, one_first, four, four_first)
+    print(f"{_load()} at the end (above {os.cpu_count()}: other processes shared the cores)")
+
+
 def _run(server: Server, n_plans: int, rounds: int, levels: tuple[int, ...], seed: int,
-         budget: float, quick: bool) -> None:
+         budget: float, quick: bool, dump: Path | None) -> None:
     ready_s = server.start()
     ready = server.ready
     url = server.url
@@ -417,9 +480,7 @@ def _run(server: Server, n_plans: int, rounds: int, levels: tuple[int, ...], see
         rows.append(_row("/plan maze-like", maze[0], 1))
         rows.append(_row("in-process plan() maze-like", maze[1], 1))
 
-    vehicles = _vehicles(url, 5, seed, budget)
-    one, one_first = _replans(url, vehicles[:1], rounds, "one")
-    four, four_first = _replans(url, vehicles[1:], rounds, "four")
+    one, one_first, four, four_first = _replan_phase(url, rounds, seed, budget, dump)
     rows.append(_row("/replan to the repaired plan", one, 1))
     rows.append(_row("/replan to the repaired plan", four, 4))
 
@@ -447,19 +508,7 @@ def _run(server: Server, n_plans: int, rounds: int, levels: tuple[int, ...], see
               f" plan's node count once")
     else:
         print("overhead maze-like: skipped (--quick); the goal (< 5 %) is not measured")
-    p95 = _pct(four.latencies, 95)
-    print(f"/replan p95 with 4 vehicles at once: {1000 * p95:.0f} ms; goal <"
-          f" {1000 * REPLAN_P95_GOAL_S:.0f} ms: "
-          + ("met" if p95 < REPLAN_P95_GOAL_S else "NOT met"))
-    others = sum(v for calls in (one, four) for k, v in calls.outcomes.items()
-                 if k != "REPLANNED")
-    later = _later(four, four_first)
-    print(f"  re-plans not REPLANNED: {others} of {len(one.latencies) + len(four.latencies)};"
-          f" each session's first call: 1 vehicle {1000 * one_first[0]:.0f} ms,"
-          f" 4 vehicles median {1000 * np.median(four_first):.0f} ms; later calls at 4"
-          f" vehicles p50 {1000 * _pct(later, 50):.0f} ms, p95 {1000 * _pct(later, 95):.0f} ms;"
-          f" 1 vehicle, latency beyond the re-planner's own time: median"
-          f" {1000 * _pct(one.extra(), 50):.0f} ms")
+    _replan_summary(one, one_first, four, four_first)
     print(f"cold: process start to /readyz 200 {ready_s:.2f} s (workers' warm-up"
           f" {', '.join(f'{w:.2f}' for w in ready['workers_warm_s'])} s);"
           f" first /plan {cold.latencies[0]:.3f} s (planner {cold.inner[0]:.3f} s), second"
