@@ -71,6 +71,7 @@ DETOUR_CAPTURE = 8.0     # m, how near the plan a detour's end must come
 DETOUR_HEADING = 0.35    # rad, how near the plan's heading there
 DETOUR_STRETCH = 1.6     # a detour may take this many times its route's length
 DETOUR_FLIGHTS = 12      # routes flown at most in one call
+DETOUR_GOAL_REACH = 40.0  # m of the plan's path before its end within which a route ends in the goal
 SHIFTS_FIRST = 3         # shifted routes tried before any chain route
 LINE_SPACING = 1.0       # m between the points of a chain route's line when it is checked
 
@@ -116,6 +117,10 @@ def _routes(builder: SectionBuilder, plan: Trajectory, ls: int, start: int, lead
     end = int(marks[-1])
     vehicle, checker = builder.problem.vehicle, builder.checker(static)
     touching = builder.checker(static, clearance=0.0)
+    shifted = ((r.waypoints, r.start, r.end) for r in shifted_routes(
+        plan, ls, start, cp1, cp2, checker, vehicle.cruise_speed / vehicle.yaw_rate_max))
+    yield from itertools.islice(shifted, SHIFTS_FIRST)
+    # the chain routes' lines are checked only once the first shifted routes are flown
     clear: list[tuple[np.ndarray, int, int]] = []
     blocked: list[tuple[np.ndarray, int, int]] = []
     for chain in shortest_first(plan.states[start, :3], chains, plan.states[end, :3]):
@@ -124,9 +129,6 @@ def _routes(builder: SectionBuilder, plan: Trajectory, ls: int, start: int, lead
         route = np.vstack([plan.states[lead, :3], chain, plan.states[marks[:-1], :3]])
         (clear if touching.valid_prefix(line) == len(line) else blocked).append(
             (route, start, end))
-    shifted = ((r.waypoints, r.start, r.end) for r in shifted_routes(
-        plan, ls, start, cp1, cp2, checker, vehicle.cruise_speed / vehicle.yaw_rate_max))
-    yield from itertools.islice(shifted, SHIFTS_FIRST)
     yield from clear
     yield from blocked
     yield from shifted
@@ -149,9 +151,15 @@ def detours(builder: SectionBuilder, plan: Trajectory, ls: int, cp1: int, cp2: i
     clearance = builder.problem.scenario.clearance
     step_length = builder.problem.vehicle.cruise_speed * builder.sim.dt
     routes = _routes(builder, plan, ls, start, lead, cp1, cp2, chains, lg, static)
+    # where the plan is about to end, a route flies on into the goal: a heading to match
+    # at a point of the plan this near its end leaves too little room to turn
+    near_end = len(plan.t) - 1 - int(np.searchsorted(
+        arc_length(plan.states[::-1, :3]), DETOUR_GOAL_REACH))
     for points, leave, end in itertools.islice(routes, DETOUR_FLIGHTS):
         if deadline.expired():
             return
+        if end >= near_end:
+            end = len(plan.t) - 1
         s0, t0 = builder.root(plan, leave), float(plan.t[leave])
         goal = (builder.problem.goal if end == len(plan.t) - 1 else
                 Goal(plan.states[end, :3].copy(), DETOUR_CAPTURE, float(plan.states[end, 5]),

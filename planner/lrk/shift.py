@@ -110,13 +110,27 @@ def _room(checker: ValidityChecker, points: np.ndarray) -> float:
     return float(np.minimum(points - checker.bounds_min, checker.bounds_max - points).min())
 
 
+@dataclass(frozen=True)
+class _Candidate:
+    """A shifted path, at the points where it is checked (one every ``SHIFT_CHECK`` m of
+    path, and its end) and at its waypoints (one every ``SHIFT_SPACING`` m): the sample
+    it leaves at and its last one (indices into the arc from the first sample), the
+    checked points (n, 3) m with their shift factors, and the waypoints (k, 3) m."""
+
+    leave: int
+    last: int
+    checked: np.ndarray
+    factor: np.ndarray
+    waypoints: np.ndarray
+
+
 def _candidate(plan: Trajectory, first: int, arc: np.ndarray, start_s: float,
                span: tuple[float, float], direction: np.ndarray, offset: float, axis: str,
-               ramp: float) -> tuple[int, np.ndarray, np.ndarray, int] | None:
-    """A shifted path: the sample it leaves the plan at (the one ``start_s`` m of path
-    from sample ``first``, or earlier where the ramp needs the room), its positions
-    (n, 3) m and shift factors (n,) from there, and its last index into ``arc`` (the
-    path's arc from ``first``); None when there is no room to shift and come back."""
+               ramp: float) -> _Candidate | None:
+    """The shifted path that leaves the plan at the sample ``start_s`` m of path from
+    sample ``first``, or earlier where the ramp needs the room (``arc``: the path's arc
+    from ``first``; ``direction``: the shift's per sample); None when there is no room
+    to shift and come back."""
     s1, s2 = span
     leave = int(np.searchsorted(arc, min(start_s, max(0.0, s1 - ramp - SHIFT_SPACING))))
     s0 = arc[leave]
@@ -125,10 +139,19 @@ def _candidate(plan: Trajectory, first: int, arc: np.ndarray, start_s: float,
     last = int(np.searchsorted(arc, fall[1] + SHIFT_TAIL))
     if last >= len(arc) or rise[0] < s0:
         return None
-    factor = _profile(arc[leave:last + 1], rise, fall, axis)
-    path = plan.states[first + leave:first + last + 1, :3] + offset * factor[:, None] * (
-        direction[leave:last + 1])
-    return leave, path, factor, last
+    along = arc[leave:last + 1] - s0
+    at = leave + np.r_[np.searchsorted(along, np.arange(0.0, along[-1], SHIFT_CHECK)),
+                       len(along) - 1]
+    marks = leave + np.searchsorted(along, np.arange(SHIFT_SPACING, along[-1] - SHIFT_SPACING,
+                                                     SHIFT_SPACING))
+
+    def shifted(index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        factor = _profile(arc[index], rise, fall, axis)
+        return plan.states[first + index, :3] + offset * factor[:, None] * direction[index], \
+            factor
+
+    checked, factor = shifted(at)
+    return _Candidate(leave, last, checked, factor, shifted(marks)[0])
 
 
 def shifted_routes(plan: Trajectory, first: int, start: int, cp1: int, cp2: int,
@@ -148,17 +171,10 @@ def shifted_routes(plan: Trajectory, first: int, start: int, cp1: int, cp2: int,
                            directions[axis], offset, axis,
                            _ramp_length(offset, axis, turn_radius))
         if found is not None:
-            leave, path, factor, last = found
-            length = float(np.linalg.norm(np.diff(path[::10], axis=0), axis=1).sum())
-            cramped = _room(checker, path) < BOUND_ROOM
-            candidates.append((cramped, length, offset, axis, leave, path, factor, last))
-    for cramped, length, offset, axis, leave, path, factor, last in sorted(
-            candidates, key=lambda c: c[:2]):
-        along = arc[leave:last + 1] - arc[leave]
-        at = np.r_[np.searchsorted(along, np.arange(0.0, along[-1], SHIFT_CHECK)),
-                   len(along) - 1]
-        if _clear(checker, path[at], factor[at]):
-            marks = np.searchsorted(along, np.arange(SHIFT_SPACING,
-                                                     along[-1] - SHIFT_SPACING, SHIFT_SPACING))
-            yield Route(path[marks], first + leave, first + last, length, offset, axis,
-                        cramped)
+            length = float(np.linalg.norm(np.diff(found.checked, axis=0), axis=1).sum())
+            cramped = _room(checker, found.checked) < BOUND_ROOM
+            candidates.append((cramped, length, offset, axis, found))
+    for cramped, length, offset, axis, found in sorted(candidates, key=lambda c: c[:2]):
+        if _clear(checker, found.checked, found.factor):
+            yield Route(found.waypoints, first + found.leave, first + found.last, length,
+                        offset, axis, cramped)
