@@ -291,6 +291,7 @@ def _replans(url: str, vehicles: list[Vehicle], rounds: int, tag: str
                     "status": answer["status"], "method": answer["method"],
                     "lrk_ms": answer["stats"].get("latency_ms"),
                     "worker_ms": answer["stats"].get("worker_ms"),
+                    **_server_timing(response.headers.get("Server-Timing", "")),
                     "bytes": len(response.content)})
                 if k == 0:
                     firsts.append(latency)
@@ -301,6 +302,15 @@ def _replans(url: str, vehicles: list[Vehicle], rounds: int, tag: str
 
     calls.wall_s = _concurrent(len(vehicles), work)
     return calls, firsts
+
+
+def _server_timing(header: str) -> dict[str, float]:
+    """The parts of a ``Server-Timing`` header, as ``{name}_ms``."""
+    parts = {}
+    for item in filter(None, (part.strip() for part in header.split(","))):
+        name, _, duration = item.partition(";dur=")
+        parts[f"{name}_ms"] = float(duration)
+    return parts
 
 
 def _follow_latest(client: httpx.Client, url: str, vehicle: Vehicle) -> None:
@@ -431,6 +441,25 @@ def _replan_summary(one: Calls, one_first: list[float], four: Calls,
           f" vehicles p50 {1000 * _pct(later, 50):.0f} ms, p95 {1000 * _pct(later, 95):.0f} ms;"
           f" 1 vehicle, latency beyond the re-planner's own time: median"
           f" {1000 * _pct(one.extra(), 50):.0f} ms")
+    for label, calls in (("1 vehicle", one), ("4 vehicles", four)):
+        print(f"  where a call's time goes, {label} (median / p95 ms): {_parts(calls)}")
+
+
+def _parts(calls: Calls) -> str:
+    """The medians and p95 of the server's ``Server-Timing`` parts of re-plan calls, of
+    LRK's own time within the re-planning process, and of what is left of the latency
+    (HTTP both ways, the request's validation, the client)."""
+    rows = [r for r in calls.records if "replan_ms" in r]
+    if not rows:
+        return "no Server-Timing"
+    server = ("queue_ms", "replan_ms", "handback_ms")
+    columns = {"queue": [r["queue_ms"] for r in rows],
+               "replan": [r["replan_ms"] for r in rows],
+               "of which LRK": [r["lrk_ms"] for r in rows],
+               "handback": [r["handback_ms"] for r in rows],
+               "HTTP and client": [r["latency_ms"] - sum(r[k] for k in server) for r in rows]}
+    return "; ".join(f"{name} {_pct(v, 50):.1f} / {_pct(v, 95):.1f}"
+                     for name, v in columns.items())
 
 
 def _run_replans(server: Server, rounds: int, seed: int, budget: float,

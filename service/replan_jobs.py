@@ -68,6 +68,10 @@ class ReplanReply:
     #: the version the answer names (the repaired plan's, when one was stored)
     version: int = 0
     body_file: str | None = None
+    #: s since the epoch (``time.time()``) when the process began the call and when its
+    #: reply was ready (for the answer's ``Server-Timing``)
+    began_s: float = 0.0
+    ended_s: float = 0.0
 
     def received(self) -> ReplanReply:
         """This reply with its body in hand (its file read and deleted)."""
@@ -202,7 +206,7 @@ def run_replan(owner: str, request: dict[str, Any], budget_s: float) -> ReplanRe
     (``NOT_FOUND``, ``VERSION_CONFLICT``, ``INVALID_REQUEST``).  The answer's
     ``stats.worker_ms`` is this process's time for the call up to the answer's
     encoding (the stored version, LRK, the answer, the store's compare-and-set)."""
-    started = time.perf_counter()
+    began, started = time.time(), time.perf_counter()
     call = ReplanRequest.model_validate(request)
     record, latest = _latest(owner, call)
     result = _replan(call, record, budget_s, refine=False)
@@ -215,7 +219,9 @@ def run_replan(owner: str, request: dict[str, Any], budget_s: float) -> ReplanRe
                and bool(record.options.get("refine", True)))
     stats = {**answer["stats"], "worker_ms": round(1000.0 * (time.perf_counter() - started), 2)}
     body = encode({**answer, "stats": stats, "refinement_follows": follows})
-    return _handed_off(ReplanReply(result.status.value, follows, body, int(answer["version"])))
+    reply = _handed_off(ReplanReply(result.status.value, follows, body, int(answer["version"]),
+                                    began_s=began))
+    return dataclasses.replace(reply, ended_s=time.time())
 
 
 def run_replan_refinement(owner: str, request: dict[str, Any], budget_s: float,

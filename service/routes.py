@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import time
 import uuid
 from collections.abc import AsyncIterator
 from typing import Annotated, Any
@@ -200,11 +201,13 @@ async def _sse(events: AsyncIterator[tuple[int, dict[str, Any]] | None]) -> Asyn
 async def post_replan(body: ReplanRequest, state: State,
                       owner: Owner) -> Response:
     """Re-plan a version of a plan around new obstacles; see the module docstring."""
+    arrived = time.time()
     future = state.runner.submit_replan(owner, body.model_dump(), state.settings.replan_budget_s)
     try:
         reply = await asyncio.wrap_future(future)
     except JobError as err:
         raise ApiError(JOB_ERRORS.get(err.code, 422), err.code, err.message, err.field) from None
+    timing = server_timing(arrived, reply.began_s, reply.ended_s, time.time())
     state.metrics.replans.labels(reply.status).inc()
     # the repaired plan is answered now; its refinement, queued once the answer is sent
     # (a thread's work with the scale-out runner, which queues through Redis), becomes
@@ -213,7 +216,19 @@ async def post_replan(body: ReplanRequest, state: State,
                                 body.model_dump(),
                                 max(REFINE_BUDGET_S, state.settings.replan_budget_s),
                                 reply.version) if reply.refinement_follows else None
-    return Response(reply.body, media_type="application/json", background=refinement)
+    return Response(reply.body, media_type="application/json", background=refinement,
+                    headers={"Server-Timing": timing})
+
+
+def server_timing(arrived: float, began: float, ended: float, answered: float) -> str:
+    """A re-plan's ``Server-Timing`` header (ms; times in s since the epoch): from its
+    arrival at the route to its start in a re-planning process (``queue``), the
+    process's work up to its reply (``replan``: the stored version, LRK, the store's
+    compare-and-set, the answer's encoding), and from there back to the route
+    (``handback``: the reply's way through the pool and its hand-off file)."""
+    parts = {"queue": began - arrived, "replan": ended - began, "handback": answered - ended}
+    return ", ".join(f"{name};dur={1000.0 * max(value, 0.0):.1f}"
+                     for name, value in parts.items())
 
 
 @router.get("/livez")

@@ -60,6 +60,11 @@ def test_a_replan_around_a_dropped_sphere_gives_a_new_version_that_avoids_it(
     assert response.status_code == 200, response.text
     answer = response.json()
     assert answer["status"] == "REPLANNED" and answer["version"] == planned["version"] + 1
+    # where the call's time went: the queue, the re-planning process, the way back
+    timing = dict(part.split(";dur=") for part in response.headers["Server-Timing"].split(", "))
+    assert set(timing) == {"queue", "replan", "handback"}
+    assert all(float(ms) >= 0.0 for ms in timing.values())
+    assert float(timing["replan"]) >= answer["stats"]["latency_ms"] - 1.0
     # the changed part: from the last sample at or before the call's time on
     section = answer["section"]
     assert section and section[0]["t"] <= 60.0 < section[1]["t"]

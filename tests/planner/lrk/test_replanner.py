@@ -15,7 +15,7 @@ from rksp.planner.core.problem import PlanningProblem, build_problem
 from rksp.planner.core.scenario import builtin_scenario, parse_obstacle
 from rksp.planner.core.trajectory import Trajectory
 from rksp.planner.core.validity import MovingObstacle, ValidityChecker, first_conflict
-from rksp.planner.lrk.conflict import detour_points, find_conflict
+from rksp.planner.lrk.conflict import arc_length, detour_points, find_conflict
 from rksp.planner.lrk.joining import join_error
 from rksp.planner.lrk.replanner import Replanner
 from rksp.planner.lrk.section_refine import refine_section
@@ -282,6 +282,26 @@ def test_obstacle_near_the_goal_is_avoided_with_the_goal_as_local_goal(setting: 
     new = result.trajectory
     assert signed_distance(new.states[:, :3], blocker).min() >= raw["clearance"] - 1e-6
     assert np.linalg.norm(new.states[-1, :3] - goal["position"]) <= goal["radius"]
+
+
+def test_a_detour_that_would_end_just_before_the_plan_does_flies_into_the_goal(
+        setting: tuple) -> None:
+    """A route's end within ``DETOUR_GOAL_REACH`` m of the plan's end leaves no room to
+    turn onto the plan's heading there: the detour flies on into the goal instead, and
+    nothing of the old plan follows its section."""
+    raw, problem, traj = setting
+    arc = arc_length(traj.states[:, :3])
+    k = int(np.searchsorted(arc, arc[-1] - 130.0))
+    blocker = _sphere_on_path(traj, float(traj.t[k]), 6.0, "late")
+    update = ObstacleUpdate(static=(parse_obstacle(blocker, "late"),))
+    t_now = float(traj.t[k]) - 100.0
+    result = Replanner(problem, budget=20.0).replan(traj, 1, t_now, update)
+    assert result.status is ReplanStatus.REPLANNED, result.tried
+    assert result.method is ReplanMethod.AUTOPILOT_DETOUR
+    new = result.trajectory
+    assert result.stats.section_t is not None
+    assert result.stats.section_t[1] == pytest.approx(float(new.t[-1]), abs=0.2)
+    _assert_repaired(raw, traj, new, result.stats.conflict.ls_t, [blocker])
 
 
 @pytest.mark.parametrize(("ahead", "reaction", "method"), [
