@@ -31,7 +31,10 @@ prints, all from this one run:
   refinement of its last re-plan may have stored; each reads its answer once every
   vehicle's call of the round is answered: on this one machine a client's decoding
   would take CPU from the calls still in the server), with the answers that were
-  not ``REPLANNED`` counted.
+  not ``REPLANNED`` counted; each phase starts once the server has no plan and no
+  re-plan refinement left (``rksp_queue_depth`` and ``rksp_refinements_in_flight`` 0:
+  the phase before left up to a dozen refinements, which slowed the next phase's first
+  rounds); and where a call's time goes, from the answers' ``Server-Timing``.
 
 Goals (issue 12): HTTP overhead < 5 % of the /plan time on maze-like;
 /replan p95 < 100 ms end to end with 4 vehicles re-planning at once.
@@ -414,12 +417,32 @@ def main() -> None:
             server.stop()
 
 
+def _gauge(text: str, name: str) -> float:
+    line = next(x for x in text.splitlines() if x.startswith(f"{name} "))
+    return float(line.split()[1])
+
+
+def _drained(url: str, limit_s: float = 120.0) -> None:
+    """Wait until the server has no plan and no re-plan refinement left to do (those of
+    the phase before: each re-plan phase starts on an idle server), up to ``limit_s``."""
+    deadline = time.monotonic() + limit_s
+    while time.monotonic() < deadline:
+        text = httpx.get(f"{url}/metrics", timeout=30.0).text
+        if not _gauge(text, "rksp_queue_depth") and not _gauge(text,
+                                                               "rksp_refinements_in_flight"):
+            return
+        time.sleep(0.2)
+    raise SystemExit(f"the server still had work {limit_s:g} s after the phase before")
+
+
 def _replan_phase(url: str, rounds: int, seed: int, budget: float, dump: Path | None
                   ) -> tuple[Calls, list[float], Calls, list[float]]:
     """The /replan part: 1 vehicle, then 4 at once (their plans first); each call's
     figures written to ``dump`` when given."""
     vehicles = _vehicles(url, 5, seed, budget)
+    _drained(url)
     one, one_first = _replans(url, vehicles[:1], rounds, "one")
+    _drained(url)
     four, four_first = _replans(url, vehicles[1:], rounds, "four")
     if dump is not None:
         dump.write_text(json.dumps(one.records + four.records, indent=1))

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import gc
+import logging
 import os
 import time
 from collections import OrderedDict
@@ -32,19 +33,23 @@ from rksp.planner.core.deadline import Deadline
 from rksp.planner.core.flyability import warm_up_flyability
 from rksp.planner.core.outcome import Rejection
 from rksp.planner.core.problem import PlanningProblem, build_problem
-from rksp.planner.core.scenario import builtin_scenario
+from rksp.planner.core.scenario import builtin_scenario, parse_obstacle
 from rksp.planner.core.trajectory import json_value
 from rksp.planner.lrk.replanner import Replanner
 from rksp.planner.lrk.section_refine import prepare as prepare_sections
+from rksp.planner.lrk.update import ObstacleUpdate
 from rksp.planner.npo.refine import warm_solvers
 from rksp.planner.pipeline import PlanResult, plan
 from rksp.planner.rkp.planner import RKPProgress, RKPSettings
-from rksp.service.convert import (
-    problem_of,
-)
+from rksp.service.convert import problem_of, replan_answer
 from rksp.service.events import cancel_flag, cancelled_check
 from rksp.service.store import PlanRecord, SessionStore, open_store
+from rksp.service.wire_json import encode
 from rksp_client.types import PlanRequest
+
+LOG = logging.getLogger("rksp.service.jobs")
+#: s, the budget of the re-planning warm-up's plan (open-water: well under a second)
+WARM_PLAN_S = 10.0
 
 
 class JobError(Exception):
@@ -89,19 +94,21 @@ _WORKER = WorkerState()
 
 def init_worker(data_dir: str, redis_url: str | None, ttl_s: float,
                 events: Any = None, node_counts: tuple[int, ...] = (), nice: int = 0,
-                handoff: str | None = None, auto_checkpoint: bool = True) -> None:
+                handoff: str | None = None, auto_checkpoint: bool = True,
+                warm_replans: bool = False) -> None:
     """Process initialiser of the pools: run ``nice`` steps nicer, open the store, keep
     the progress queue, look for cancellation flags in ``data_dir``, leave large
     answers in ``handoff`` (a re-planning pool's), and warm the compiled model and the
     whole-plan solvers of ``node_counts`` shooting intervals; ``auto_checkpoint``: the
-    embedded store's (off in the re-planning processes, :mod:`rksp.service.store_sqlite`)."""
+    embedded store's (off in the re-planning processes, :mod:`rksp.service.store_sqlite`);
+    ``warm_replans``: fly a re-plan at warm-up (a re-planning process's)."""
     if nice:
         os.nice(nice)
     _WORKER.handoff = None if handoff is None else Path(handoff)
     _WORKER.store = open_store(Path(data_dir), redis_url, ttl_s,
                                auto_checkpoint=auto_checkpoint)
     _WORKER.events, _WORKER.cancelled = events, _flag_file_check(Path(data_dir))
-    _WORKER.warm_s = warm_up(node_counts)
+    _WORKER.warm_s = warm_up(node_counts, replans=warm_replans)
 
 
 def configure_worker(store: SessionStore, events: Any,
@@ -115,13 +122,14 @@ def _emit(plan_id: str, event: dict[str, Any]) -> None:
         _WORKER.events.put((plan_id, event))
 
 
-def warm_up(node_counts: tuple[int, ...] = ()) -> float:
+def warm_up(node_counts: tuple[int, ...] = (), replans: bool = False) -> float:
     """Load (compiling once per machine) the closed-loop step, its rollouts and the
     tracker and the flyability check's replay of the default vehicle, and build the
     whole-plan solvers (default vehicle, cruise) of ``node_counts`` shooting intervals
-    and, with them, the solvers of the re-plans' sections (a planning worker's);
-    then freeze what is loaded out of the garbage collector's passes (``gc.freeze``);
-    the wall time it took (s)."""
+    and, with them, the solvers of the re-plans' sections (a planning worker's); with
+    ``replans`` (a re-planning process's), fly one re-plan end to end
+    (:func:`_warm_replanning`); then freeze what is loaded out of the garbage
+    collector's passes (``gc.freeze``); the wall time it took (s)."""
     started = time.perf_counter()
     sim = ClosedLoopSimulator()
     x0 = np.zeros(12)
@@ -136,11 +144,37 @@ def warm_up(node_counts: tuple[int, ...] = ()) -> float:
             # built at its first refinement, they took ~3 s of a core while re-plans ran
             prepare_sections(problem)
     warm_up_flyability(sim.params)
+    if replans:
+        _warm_replanning()
     # what was loaded to warm up stays: out of the collector's full passes, which would
     # otherwise walk it in the middle of a re-plan's answer (tens of ms)
     gc.collect()
     gc.freeze()
     return time.perf_counter() - started
+
+
+def _warm_replanning() -> None:
+    """One re-plan as a vehicle's first would run it, nothing stored: an RKP plan of the
+    built-in ``open-water`` (seed 0, unrefined), a sphere dropped on it 150 s in, LRK's
+    repair at t = 60 s and its answer's JSON.  A first re-plan in a process that has
+    not flown one loads its line-of-sight rollouts and builds its first checkers and
+    answer: 15-20 ms of LRK's time and as much of the rest on the service bench's first
+    calls.  (A re-planner of its own: the warm re-planners are the requests' problems.)"""
+    problem = build_problem(builtin_scenario("open-water"))
+    if isinstance(problem, Rejection):
+        raise RuntimeError(f"the built-in open-water scenario: {problem.message}")
+    result = plan(problem, RKPSettings(seed=0), Deadline.after(WARM_PLAN_S), refine=False)
+    if result.trajectory is None:
+        LOG.warning("re-planning warm-up: no plan of open-water (%s); first re-plans run"
+                    " cold", result.status.value)
+        return
+    tr = result.trajectory
+    k = min(int(np.searchsorted(tr.t, 150.0)), len(tr.t) - 1)
+    sphere = parse_obstacle({"id": "warm-up", "type": "sphere",
+                             "center": tr.states[k, :3].tolist(), "radius": 10.0}, "add")
+    replanned = Replanner(problem, budget=2.0, refine=False).replan(
+        tr, 1, 60.0, ObstacleUpdate(static=(sphere,)))
+    encode(replan_answer("warm-up", replanned, 60.0))
 
 
 def worker_warm_s() -> float | None:

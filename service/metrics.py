@@ -4,6 +4,8 @@
 - ``rksp_plans_total`` (counter, by final plan status, ``CANCELLED`` included);
 - ``rksp_replans_total`` (counter, by re-plan status);
 - ``rksp_queue_depth`` (gauge: plans waiting or running);
+- ``rksp_refinements_in_flight`` (gauge: re-plan refinements that this replica queued and
+  that wait or run);
 - ``rksp_worker_warm_up_seconds`` (gauge, by worker).
 """
 
@@ -31,6 +33,9 @@ class Metrics:
                                ["status"], registry=self.registry)
         self.queue = Gauge("rksp_queue_depth", "Plans waiting or running.",
                            registry=self.registry)
+        self.refinements = Gauge("rksp_refinements_in_flight",
+                                 "Re-plan refinements queued by this replica, waiting or"
+                                 " running.", registry=self.registry)
         self.warm_up = Gauge("rksp_worker_warm_up_seconds", "Warm-up of each worker (s).",
                              ["worker"], registry=self.registry)
 
@@ -38,9 +43,11 @@ class Metrics:
         """Count one answered request."""
         self.requests.labels(route, method, str(code)).observe(seconds)
 
-    def text(self, queue_depth: Callable[[], int], warm_up_s: list[float]) -> bytes:
+    def text(self, queue_depth: Callable[[], int], warm_up_s: list[float],
+             refinements: Callable[[], int]) -> bytes:
         """The metrics in Prometheus text format, the gauges read now."""
         self.queue.set(queue_depth())
+        self.refinements.set(refinements())
         for i, seconds in enumerate(warm_up_s):
             self.warm_up.labels(str(i)).set(seconds)
         return generate_latest(self.registry)

@@ -31,17 +31,18 @@ MEMORY_DIR = Path("/dev/shm")
 
 def worker_pool(settings: Settings, size: int, events: Any = None,
                 node_counts: tuple[int, ...] = (), nice: int = 0,
-                handoff: Path | None = None, auto_checkpoint: bool = True
-                ) -> ProcessPoolExecutor:
+                handoff: Path | None = None, auto_checkpoint: bool = True,
+                warm_replans: bool = False) -> ProcessPoolExecutor:
     """``size`` spawned worker processes, each opening the store and warming up
     (:func:`rksp.service.jobs.init_worker`: the model, and the whole-plan solvers of
     ``node_counts`` intervals), ``nice`` steps nicer than the server; ``events``: their
     progress queue; ``handoff``: where they leave large answers; ``auto_checkpoint``:
-    whether their commits checkpoint the embedded store."""
+    whether their commits checkpoint the embedded store; ``warm_replans``: whether each
+    flies a re-plan as it warms up (a re-planning process)."""
     context = multiprocessing.get_context("spawn")
     init_args = (str(settings.data_dir), settings.redis_url, settings.session_ttl_s, events,
                  node_counts, nice, None if handoff is None else str(handoff),
-                 auto_checkpoint)
+                 auto_checkpoint, warm_replans)
     return ProcessPoolExecutor(size, mp_context=context, initializer=jobs.init_worker,
                                initargs=init_args)
 
@@ -77,7 +78,7 @@ class ReplanPool:
                                              dir=_handoff_parent(settings)))
         # a re-plan's commit never copies the log into the database file: the others do
         self._pool = worker_pool(settings, self.size, events, handoff=self.handoff,
-                                 auto_checkpoint=False)
+                                 auto_checkpoint=False, warm_replans=True)
 
     def warm(self) -> list[Future[float | None]]:
         """Start every process; the futures of their warm-up times (s)."""

@@ -252,5 +252,6 @@ async def readyz(state: State) -> JSONResponse:
 @router.get("/metrics", response_class=PlainTextResponse)
 async def metrics(state: State) -> Response:
     """Prometheus text format (:mod:`rksp.service.metrics`)."""
-    body = state.metrics.text(state.runner.queue_depth, state.warm_up_s)
+    body = state.metrics.text(state.runner.queue_depth, state.warm_up_s,
+                              state.runner.refinements_in_flight)
     return Response(body, media_type="text/plain; version=0.0.4; charset=utf-8")

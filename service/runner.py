@@ -71,6 +71,7 @@ class PlanRunner(Protocol):
 
     def warm(self) -> list[float]: ...
     def queue_depth(self) -> int: ...
+    def refinements_in_flight(self) -> int: ...
     def planning_workers(self) -> int: ...
     def submit_plan(self, plan_id: str, owner: str, scenario: dict[str, Any],
                     options: dict[str, Any]) -> None: ...
@@ -125,6 +126,7 @@ class Runner:
         self._replans = ReplanPool(settings, queue)
         self._jobs: dict[str, Job] = {}
         self._lock = threading.Lock()
+        self._refining = 0
         self.started_s = time.time()
 
     def warm(self) -> list[float]:
@@ -141,6 +143,11 @@ class Runner:
         """Plans waiting or running."""
         with self._lock:
             return sum(not job.future.done() for job in self._jobs.values())
+
+    def refinements_in_flight(self) -> int:
+        """Re-plan refinements waiting or running in the planning pool."""
+        with self._lock:
+            return self._refining
 
     def submit_plan(self, plan_id: str, owner: str, scenario: dict[str, Any],
                     options: dict[str, Any]) -> None:
@@ -206,9 +213,16 @@ class Runner:
                                  budget_s: float, repaired: int) -> None:
         """Refine a re-plan's new section (stored as version ``repaired``) in a planning
         worker, after its answer (:func:`rksp.service.replan_jobs.run_replan_refinement`)."""
+        with self._lock:
+            self._refining += 1
         future = self._plans.submit(replan_jobs.run_replan_refinement, owner, request,
                                     budget_s, repaired)
-        future.add_done_callback(lambda done: log_refinement(request, done))
+        future.add_done_callback(lambda done: self._refined(request, done))
+
+    def _refined(self, request: dict[str, Any], done: Future[str]) -> None:
+        with self._lock:
+            self._refining -= 1
+        log_refinement(request, done)
 
     def cancel(self, plan_id: str) -> bool:
         """Withdraw ``plan_id``'s job: raise its cancellation flag (a running worker stops

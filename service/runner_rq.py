@@ -95,6 +95,7 @@ class RQRunner:
         self._ttl = int(settings.session_ttl_s)
         self._mine: set[str] = set()          # plans this replica queued, not yet told
         self._lock = threading.Lock()
+        self._refinements: set[str] = set()
         self._stop = threading.Event()
         self._replans = ReplanPool(settings)
         self._watchdog = threading.Thread(target=self._watch, name="rksp-watchdog",
@@ -111,8 +112,21 @@ class RQRunner:
         return int(Worker.count(queue=self.queue))
 
     def queue_depth(self) -> int:
-        """Plans waiting or running, over every replica and worker."""
+        """Plans waiting or running, over every replica and worker (the re-plans'
+        refinements, which share the queue, included)."""
         return len(self.queue) + StartedJobRegistry(queue=self.queue).count
+
+    def refinements_in_flight(self) -> int:
+        """The re-plan refinements this replica queued that wait or run."""
+        with self._lock:
+            ids = list(self._refinements)
+        jobs = Job.fetch_many(ids, connection=self.redis) if ids else []
+        waiting = {job.id for job in jobs
+                   if job is not None and not (job.is_finished or job.is_failed
+                                               or job.is_canceled or job.is_stopped)}
+        with self._lock:
+            self._refinements &= waiting | (self._refinements - set(ids))
+            return len(self._refinements)
 
     def submit_plan(self, plan_id: str, owner: str, scenario: dict[str, Any],
                     options: dict[str, Any]) -> None:
@@ -199,13 +213,15 @@ class RQRunner:
         """Queue the refinement of a re-plan's new section (stored as version
         ``repaired``) for the workers, after its answer
         (:func:`rksp.service.replan_jobs.run_replan_refinement`)."""
-        self.queue.enqueue_call("rksp.service.replan_jobs.run_replan_refinement",
+        job = self.queue.enqueue_call("rksp.service.replan_jobs.run_replan_refinement",
                                 args=(owner, request, budget_s, repaired),
                                 timeout=int(budget_s + JOB_MARGIN_S), result_ttl=self._ttl,
                                 failure_ttl=self._ttl, ttl=self._ttl,
                                 meta={"plan_id": request.get("plan_id"), "owner": owner,
                                       "attempt": MAX_ATTEMPTS, "budget_s": budget_s,
                                       "kind": "replan_refinement"})
+        with self._lock:
+            self._refinements.add(job.id)
 
     def _watch(self) -> None:
         while not self._stop.wait(WATCH_S):

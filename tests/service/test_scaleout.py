@@ -108,6 +108,20 @@ def test_plan_through_a_replan_through_b(topology: Topology,
     # plan's refinement, done by a worker, has landed)
     latest = httpx.get(f"{topology.url('a')}/plans/{planned['plan_id']}", timeout=30.0)
     assert latest.json()["version"] in (3, 4)
+    # B counts the refinement it queued until a worker has done it
+    assert _refinements_in_flight(topology.url("b")) in (0, 1)
+    deadline = time.monotonic() + 60.0
+    while _refinements_in_flight(topology.url("b")) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert _refinements_in_flight(topology.url("b")) == 0
+    final = httpx.get(f"{topology.url('a')}/plans/{planned['plan_id']}", timeout=30.0)
+    assert final.json()["version"] == 4
+
+
+def _refinements_in_flight(url: str) -> int:
+    text = httpx.get(f"{url}/metrics", timeout=30.0).text
+    line = next(x for x in text.splitlines() if x.startswith("rksp_refinements_in_flight "))
+    return int(float(line.split()[1]))
 
 
 def test_b_serves_the_session_when_a_is_gone(topology: Topology,

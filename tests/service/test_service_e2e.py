@@ -81,6 +81,8 @@ def test_a_replan_around_a_dropped_sphere_gives_a_new_version_that_avoids_it(
     assert stale.json()["error"]["field"] == "version"
     # answered before NPO refined the new section: the refined plan follows as a version
     assert answer["refinement_follows"] is True
+    in_flight = _refinements_until_stored(server, planned["plan_id"], answer["version"])
+    assert max(in_flight) >= 1 and in_flight[-1] == 0, in_flight
     refined = _next_version(server, planned["plan_id"], answer["version"])
     assert refined["stats"]["replan"]["refines_version"] == answer["version"]
     assert refined["stats"]["replan"]["refinement"]["status"] == "REFINED"
@@ -96,6 +98,22 @@ def test_a_replan_around_a_dropped_sphere_gives_a_new_version_that_avoids_it(
         "add": [second]})
     assert again.status_code == 200, again.text
     assert again.json()["version"] == refined["version"] + 1
+
+
+def _refinements_until_stored(server: Server, plan_id: str, version: int) -> list[int]:
+    """``rksp_refinements_in_flight`` read every 20 ms until the plan has a version after
+    ``version`` and the gauge is back to 0 (within a minute)."""
+    seen: list[int] = []
+    deadline = time.monotonic() + 60.0
+    while time.monotonic() < deadline:
+        text = httpx.get(f"{server.url}/metrics", timeout=30.0).text
+        line = next(x for x in text.splitlines() if x.startswith("rksp_refinements_in_flight "))
+        seen.append(int(float(line.split()[1])))
+        latest = httpx.get(f"{server.url}/plans/{plan_id}", timeout=30.0).json()
+        if latest["version"] > version and seen[-1] == 0:
+            return seen
+        time.sleep(0.02)
+    raise AssertionError(f"the refinement of {version} did not end within 60 s: {seen[-5:]}")
 
 
 def _next_version(server: Server, plan_id: str, version: int) -> dict[str, Any]:
@@ -167,6 +185,7 @@ def test_metrics_count_requests_plans_and_replans(server: Server,
     assert 'rksp_request_seconds_count{code="200",method="POST",route="/plan"}' in text
     assert 'rksp_plans_total{status="EXACT"}' in text
     assert "rksp_queue_depth 0.0" in text
+    assert "rksp_refinements_in_flight " in text
     assert 'rksp_worker_warm_up_seconds{worker="0"}' in text
 
 
