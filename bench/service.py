@@ -3,7 +3,8 @@
 Run: ``.venv/bin/python -m bench.service`` (``--quick``: no maze-like and no
 16 clients, fewer plans and re-plans; ``--plans N`` plans at 1 client,
 ``--rounds N`` re-plans per vehicle, ``--seed``, ``--time-budget``;
-``--replan-only``: only the /replan part; ``--dump FILE``: every answered
+``--replan-only``: only the /replan part; ``--replan-workers N``: the server's
+re-planning processes; ``--dump FILE``: every answered
 re-plan's round, vehicle, latency, outcome, method and the server's own times,
 as JSON).
 
@@ -391,6 +392,8 @@ def main() -> None:
     parser.add_argument("--time-budget", type=float, default=30.0)
     parser.add_argument("--replan-only", action="store_true",
                         help="only the /replan part (its vehicles' plans, then the rounds)")
+    parser.add_argument("--replan-workers", type=int, default=None,
+                        help="the server's re-planning processes (default: its default)")
     parser.add_argument("--dump", type=Path, default=None,
                         help="write every answered re-plan's figures to this JSON file")
     args = parser.parse_args()
@@ -400,10 +403,13 @@ def main() -> None:
     print(f"machine: {os.cpu_count()} cores (os.cpu_count()), Python"
           f" {sys.version.split()[0]}, {_load()} at the start; every figure below comes"
           f" from this one run{' (--quick)' if args.quick else ''}", flush=True)
+    replanning = args.replan_workers or Settings().replan_workers
+    print(f"re-planning processes: {replanning}"
+          f"{'' if args.replan_workers else ' (the default)'}", flush=True)
     with tempfile.TemporaryDirectory(prefix="rksp-bench-") as tmp:
         defaults = Settings()
         server = Server(Path(tmp), {"RKSP_WORKERS": "2", "RKSP_QUEUE_LIMIT": "64",
-                                    "RKSP_REPLAN_WORKERS": str(defaults.replan_workers),
+                                    "RKSP_REPLAN_WORKERS": str(replanning),
                                     "RKSP_PLANNING_NICE": str(defaults.planning_nice),
                                     "RKSP_WARM_NODE_COUNTS": ",".join(
                                         map(str, defaults.warm_node_counts))})
@@ -504,8 +510,8 @@ def _run(server: Server, n_plans: int, rounds: int, levels: tuple[int, ...], see
     ready_s = server.start()
     ready = server.ready
     url = server.url
-    print(f"server: rksp serve, RKSP_WORKERS=2, RKSP_QUEUE_LIMIT=64, re-planning processes"
-          f" and planning niceness as by default, own data dir;"
+    print(f"server: rksp serve, RKSP_WORKERS=2, RKSP_QUEUE_LIMIT=64, planning niceness as"
+          f" by default, own data dir;"
           f" seed {seed}, time_budget_s {budget:g}, refine on", flush=True)
     water = _plan_body("open-water", seed, budget)
 

@@ -39,6 +39,13 @@ class Flight:
 
 #: control steps per rollout call of a leg (one compiled rollout length)
 CHUNK = 100
+#: the last leg into a goal with a heading (a detour's end on the plan it left) gets
+#: this many times the straight flight's time plus ``HEADING_LEG_SLACK`` s: one that
+#: captured never took more than 1.11 times that time (the service bench's rounds,
+#: bench.detour, bench.lrk: 112 legs), one that did not circled the goal for the
+#: whole turn-around limit (about 110 s, ~10 ms of simulation a flight)
+HEADING_LEG_STRETCH = 2.0
+HEADING_LEG_SLACK = 15.0    # s
 
 
 class WaypointFollower:
@@ -58,11 +65,16 @@ class WaypointFollower:
         self.leg_margin = leg_margin
         self.pitch_max = sim.params.pitch_cmd_max
 
-    def _leg_limit(self, start: np.ndarray, target: np.ndarray) -> int:
-        """Most control steps a leg may take: a turn-around plus the distance, with margin."""
+    def _leg_limit(self, start: np.ndarray, target: np.ndarray, final: bool = False) -> int:
+        """Most control steps a leg may take: a turn-around plus the distance, with margin;
+        for the last leg into a goal with a heading, ``HEADING_LEG_STRETCH`` times the
+        distance's time plus ``HEADING_LEG_SLACK`` s, if less (see those)."""
         distance = float(np.linalg.norm(target - start[:3]))
-        seconds = math.pi / self.sim.params.yaw_rate_max + distance / self.sim.params.cruise_speed
-        return math.ceil(self.leg_margin * seconds / self.sim.dt)
+        straight = distance / self.sim.params.cruise_speed
+        seconds = self.leg_margin * (math.pi / self.sim.params.yaw_rate_max + straight)
+        if final and self.goal.heading is not None:
+            seconds = min(seconds, HEADING_LEG_STRETCH * straight + HEADING_LEG_SLACK)
+        return math.ceil(seconds / self.sim.dt)
 
     def _captured(self, states: np.ndarray, target: np.ndarray, final: bool) -> np.ndarray:
         if final:
@@ -79,7 +91,7 @@ class WaypointFollower:
         """One leg in chunks of ``CHUNK`` steps: (states, controls, closed-loop state at
         capture), or None if it does not capture within its limit or ``max_steps``, or
         becomes invalid."""
-        limit = min(self._leg_limit(s0, target), max_steps)
+        limit = min(self._leg_limit(s0, target, final), max_steps)
         states, controls = [s0[None, :12]], []
         s, taken = s0, 0
         while taken < limit:
