@@ -9,7 +9,10 @@ the rate- and pitch-limited line-of-sight autopilot flies it through a route's
 waypoints until it is within ``DETOUR_CAPTURE`` m and ``DETOUR_HEADING`` rad of
 the plan at the route's end, or in the mission's goal region where the route
 ends with the plan (a contact dropped near the goal leaves no plan to return
-to).  The routes (at most ``DETOUR_FLIGHTS`` flown):
+to) or within ``DETOUR_GOAL_REACH`` m of its end (no room there to turn onto
+the plan's heading: on the service bench's pattern, three of four vehicles'
+detours circled such an end point and their calls went on to a local tree,
+0.4 s instead of 30 ms).  The routes (at most ``DETOUR_FLIGHTS`` flown):
 
 - the plan's path shifted aside, up or down, shortest first
   (:mod:`rksp.planner.lrk.shift`): where obstacles have piled up beside the
@@ -71,7 +74,7 @@ DETOUR_CAPTURE = 8.0     # m, how near the plan a detour's end must come
 DETOUR_HEADING = 0.35    # rad, how near the plan's heading there
 DETOUR_STRETCH = 1.6     # a detour may take this many times its route's length
 DETOUR_FLIGHTS = 12      # routes flown at most in one call
-DETOUR_GOAL_REACH = 40.0  # m of the plan's path before its end within which a route ends in the goal
+DETOUR_GOAL_REACH = 40.0  # m of path before the plan's end: a route ending there ends in the goal
 SHIFTS_FIRST = 3         # shifted routes tried before any chain route
 LINE_SPACING = 1.0       # m between the points of a chain route's line when it is checked
 

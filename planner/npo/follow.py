@@ -14,8 +14,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rksp.dynamics.compiled import C_BACKEND, NativeFunction
 from rksp.dynamics.simulator import ClosedLoopSimulator
 from rksp.dynamics.state import THETA
+from rksp.dynamics.waypoints import (
+    FLIGHT_CHUNK,
+    MAX_TARGETS,
+    flight_parameters,
+    target_table,
+    waypoint_flight,
+)
 from rksp.planner.core.problem import Goal
 from rksp.planner.core.validity import ValidityChecker
 
@@ -113,8 +121,65 @@ class WaypointFollower:
     def fly(self, s0: np.ndarray, waypoints: np.ndarray,
             max_steps: int | None = None) -> Flight | None:
         """Fly ``waypoints`` (K, 3) then into the goal ball; None if any leg fails or
-        the flight would take more than ``max_steps`` control steps."""
+        the flight would take more than ``max_steps`` control steps.  Flown whole in
+        compiled chunks (:mod:`rksp.dynamics.waypoints`) where the simulator is compiled
+        and there are at most ``MAX_TARGETS`` targets, else leg by leg; the same rules
+        either way (a leg gets at most its :meth:`_leg_limit` of steps)."""
         budget = max_steps if max_steps is not None else 10**9
+        targets = np.vstack([np.reshape(waypoints, (-1, 3)), self.goal.position[None, :]])
+        native = (waypoint_flight(self.sim.params, self.sim.gains, self.sim.dt,
+                                  self.sim.substeps, self.sim.current)
+                  if self.sim.backend == C_BACKEND and len(targets) <= MAX_TARGETS else None)
+        if native is not None:
+            return self._fly_compiled(native, s0, targets, budget)
+        return self._fly_legs(s0, waypoints, budget)
+
+    def _fly_compiled(self, native: NativeFunction, s0: np.ndarray, targets: np.ndarray,
+                      budget: int) -> Flight | None:
+        """:meth:`fly` in chunks of ``FLIGHT_CHUNK`` compiled steps, each checked (pitch,
+        validity, the current leg's limit) before the next is flown."""
+        n = len(targets)
+        table = target_table(targets)
+        params = flight_parameters(n, self.capture, self.goal.radius, self.goal.heading,
+                                   self.goal.heading_tolerance)
+        states, controls = [s0[None, :12]], []
+        captures: list[np.ndarray] = []
+        indices: list[int] = []
+        s, k, count, leg_start = s0, 0, 0, 0
+        limit = min(self._leg_limit(s0, targets[0], n == 1), budget)
+        while limit > 0:
+            flown, ks, applied = native(s, float(k), table, params)
+            flown, ks = flown.T, np.rint(ks.ravel()).astype(int)
+            done = np.nonzero(ks >= n)[0]
+            end = int(done[0]) + 1 if len(done) else FLIGHT_CHUNK
+            piece = np.vstack([s[None, :12], flown[:end, :12]])
+            if np.abs(piece[:, THETA]).max() > self.pitch_max:
+                return None
+            if self.checker.valid_prefix(piece[:, :3]) < end + 1:
+                return None
+            for j in np.nonzero(np.diff(np.r_[k, ks[:end]]) > 0)[0]:
+                at = count + int(j) + 1
+                if at - leg_start > limit:
+                    return None
+                captures.append(flown[j])
+                indices.append(at)
+                if ks[j] < n:
+                    leg_start = at
+                    limit = min(self._leg_limit(flown[j], targets[ks[j]], ks[j] == n - 1),
+                                budget - at)
+            states.append(flown[:end, :12])
+            controls.append(applied.T[:end])
+            count += end
+            if len(done):
+                return Flight(np.vstack(states), np.vstack(controls), tuple(captures),
+                              tuple(indices))
+            if count - leg_start >= limit:
+                return None
+            s, k = flown[end - 1], int(ks[end - 1])
+        return None
+
+    def _fly_legs(self, s0: np.ndarray, waypoints: np.ndarray, budget: int) -> Flight | None:
+        """:meth:`fly` leg by leg (:meth:`fly_leg`)."""
         states, controls = [s0[None, :12]], []
         captures, indices = [], []
         s, count = s0, 0
