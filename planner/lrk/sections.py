@@ -119,7 +119,7 @@ class SectionBuilder:
         local = dataclasses.replace(self.problem, scenario=scenario,
                                     start_state=plan.states[ls].copy(), checker=checker)
         settings = RKPSettings(seed=self.seed, max_iterations=self.local_iterations,
-                               goal_connect=LOCAL_CONNECT)
+                               goal_connect=LOCAL_CONNECT, goal_chain=1)
         sampler = Sampler(low, high, goal, LOCAL_GOAL_BIAS, hints, LOCAL_HINT_BIAS)
         planner = RKPlanner(local, settings, self.sim, start=Start(self.root(plan, ls),
                                                                    float(plan.t[ls])),

@@ -100,3 +100,25 @@ def test_grid_index_matches_brute_force() -> None:
         query = rng.uniform([-200, -200, -50], [1200, 1200, 150])
         expected = np.argsort(np.linalg.norm(points - query, axis=1))[:8]
         assert list(index.near(query, 8)) == list(expected)
+
+
+def test_a_vertex_near_the_goal_is_flown_at_it_edge_after_edge() -> None:
+    """With the whole map inside ``goal_connect``, each new vertex steers at the goal and
+    so does each edge's end while it comes nearer (up to ``goal_chain`` edges): iterations
+    grow several vertices at once, and open water takes well under half the iterations
+    it takes without (seeds 0-4, unguided); the paths pass the independent check."""
+    raw = load("open-water")
+    problem = problem_of(raw)
+    counts = {}
+    for connect, chain in ((1e4, 40), (0.0, 1)):
+        counts[connect] = 0
+        for seed in range(5):
+            result = RKPlanner(problem, RKPSettings(seed=seed, goal_connect=connect,
+                                                    goal_chain=chain, guide_bias=0.0)
+                               ).solve(Deadline.after(30.0))
+            assert result.status is PlanStatus.EXACT, result.message
+            assert check_trajectory(json_value(result)["trajectory"], raw) == []
+            counts[connect] += result.stats.iterations
+            if connect:
+                assert result.stats.vertices > result.stats.iterations + 1
+    assert counts[1e4] < 0.5 * counts[0.0], counts
