@@ -14,6 +14,13 @@ positions the model reached) are the refined trajectory.
 The reference between shooting nodes is the model integrated from each node
 under that interval's actuator ramp (the OCP's actuators are linear in time
 between nodes), at the same fine step.
+
+Both run compiled: the reference of every interval at once, a fine step of
+``FINE_COLUMNS`` intervals per native call, and the tracked flight in the
+tracking rollout's chunks (:func:`track_reference`'s).  Flown one fine step
+at a time in Python they took 1.3-1.9 s of a maze-like plan's 10-12 s on
+this machine (15,680 steps); the flight is the same to 1e-9 m
+(``tests/dynamics/test_tracking.py``).
 """
 
 from __future__ import annotations
@@ -35,6 +42,8 @@ from rksp.dynamics.state import NU, NX, PSI
 
 #: RK4 sub-steps of one fine step
 FINE_SUBSTEPS = 2
+#: states one native call of the mapped fine step takes (the certificate's reference)
+FINE_COLUMNS = 64
 #: LQR weights: position (1/m^2), attitude (1/rad^2), velocity, rates; fins, thrust
 Q_DIAG = (1.0, 1.0, 1.0, 50.0, 50.0, 50.0, 5.0, 5.0, 5.0, 50.0, 50.0, 50.0)
 R_DIAG = (200.0, 200.0, 0.01)
@@ -48,17 +57,42 @@ def _fine_step(p: VehicleParameters, current: CurrentField
     return f, compile_native(f)
 
 
+@lru_cache(maxsize=8)
+def _fine_columns(p: VehicleParameters, current: CurrentField) -> NativeFunction | None:
+    """The fine step of ``FINE_COLUMNS`` states at once, compiled (None without a compiler)."""
+    return compile_native(_fine_step(p, current)[0].map(FINE_COLUMNS))
+
+
 class FineStepper:
     """``x_next = RK4(f, x, u, h)`` with ``FINE_SUBSTEPS`` sub-steps in ``current``,
     compiled when possible."""
 
     def __init__(self, p: VehicleParameters, current: CurrentField = STILL_WATER) -> None:
         self._symbolic, self._native = _fine_step(p, current)
+        self._p, self._current = p, current
 
     def __call__(self, x: np.ndarray, u: np.ndarray, h: float) -> np.ndarray:
         if self._native is not None:
             return self._native(x, u, np.array([h]))[0].ravel()
         return np.asarray(self._symbolic(x, u, h)).ravel()
+
+    def columns(self, x: np.ndarray, u: np.ndarray, h: float) -> np.ndarray:
+        """One step of every column of ``x`` (12, n) under ``u`` (3, n) over ``h`` s: the
+        same step, ``FINE_COLUMNS`` columns a native call (the last call padded)."""
+        native = _fine_columns(self._p, self._current) if self._native is not None else None
+        if native is None:
+            return np.asarray(self._symbolic.map(x.shape[1])(x, u, h))
+        n = x.shape[1]
+        out = np.empty((NX, n))
+        for a in range(0, n, FINE_COLUMNS):
+            b = min(a + FINE_COLUMNS, n)
+            xs, us = x[:, a:b], u[:, a:b]
+            if b - a < FINE_COLUMNS:
+                pad = FINE_COLUMNS - (b - a)
+                xs, us = np.pad(xs, ((0, 0), (0, pad)), mode="edge"), np.pad(
+                    us, ((0, 0), (0, pad)), mode="edge")
+            out[:, a:b] = native(xs, us, np.full((1, FINE_COLUMNS), h))[0][:, :b - a]
+        return out
 
 
 @lru_cache(maxsize=8)
@@ -131,24 +165,21 @@ def track(p: VehicleParameters, nodes: np.ndarray, actuators: np.ndarray, T: flo
     fraction = (np.arange(m) + 0.5) / m
     ramp = (actuators[:-1, None, :] + fraction[None, :, None]
             * np.diff(actuators, axis=0)[:, None, :]).reshape(n * m, -1)
-    reference, defect = [nodes[0]], 0.0
-    for k in range(n):
-        x = nodes[k]
-        for j in range(m):
-            x = stepper(x, ramp[k * m + j], step)
-            reference.append(x)
-        defect = max(defect, float(np.max(np.abs(x - nodes[k + 1]))))
-    ref = np.asarray(reference)
-    x, previous = nodes[0].copy(), np.asarray(u_start, dtype=float)
-    flown, applied = [x.copy()], []
-    for j in range(n * m):
-        u = tracked_control(p, gain, x, ref[j], ramp[j], previous, step)
-        x = stepper(x, u, step)
-        flown.append(x.copy())
-        applied.append(u)
-        previous = u
+    # every interval's reference at once: column k flies from node k under its ramp
+    ends = nodes[:-1].T.copy()
+    per_step = ramp.reshape(n, m, -1)
+    between = np.empty((n, m, NX))
+    for j in range(m):
+        ends = stepper.columns(ends, per_step[:, j].T, step)
+        between[:, j] = ends.T
+    defect = float(np.max(np.abs(between[:, -1] - nodes[1:]))) if n else 0.0
+    ref = np.vstack([nodes[:1], between.reshape(n * m, NX)])
+    steps = np.full((n * m, 1), step)
+    block = np.hstack([ramp, ref[:-1], steps, steps,
+                       np.repeat(gain.reshape(1, -1, order="F"), n * m, axis=0)])
+    flown, applied = _tracked(p, current, nodes[0], np.asarray(u_start, dtype=float), block)
     t = step * np.arange(n * m + 1)
-    return TrackedFlight(t, np.asarray(flown), np.asarray(applied), ref, defect)
+    return TrackedFlight(t, flown, applied, ref, defect)
 
 
 #: control steps per call of the compiled tracking rollout
@@ -188,7 +219,6 @@ def track_reference(p: VehicleParameters, x0: np.ndarray, u_prev: np.ndarray,
     step: flown states (N, 12), applied controls (N-1, 3).  A change of control is held
     to the slew limits over the shorter of the steps either side of it; the vehicle
     flies in ``current``."""
-    symbolic, native = _tracking_rollout(p, current)
     steps = np.diff(t)
     n = len(steps)
     rounded, which = np.unique(np.round(steps, 2), return_inverse=True)
@@ -196,6 +226,17 @@ def track_reference(p: VehicleParameters, x0: np.ndarray, u_prev: np.ndarray,
     slew_steps = np.minimum(steps, np.concatenate([[previous_step], steps[:-1]]))
     block = np.hstack([controls[:n], states[:n], steps[:, None], slew_steps[:, None],
                        gains[which]])
+    return _tracked(p, current, x0, u_prev, block)
+
+
+def _tracked(p: VehicleParameters, current: CurrentField, x0: np.ndarray,
+             u_prev: np.ndarray, block: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The tracking rollout (:func:`_tracking_rollout`) over the rows of ``block`` (n, 53:
+    feed-forward, reference state, step, slew step, the gain column-major), from ``x0``
+    with the actuators at ``u_prev``, in compiled chunks of ``TRACK_CHUNK`` steps (the
+    last padded, its extra steps dropped): flown states (n + 1, 12), applied (n, 3)."""
+    symbolic, native = _tracking_rollout(p, current)
+    n = len(block)
     chunks = -(-n // TRACK_CHUNK)
     block = np.vstack([block, np.repeat(block[-1:], chunks * TRACK_CHUNK - n, axis=0)])
     carry = np.concatenate([x0, u_prev])
