@@ -8,16 +8,23 @@ from rksp.dynamics.compiled import C_BACKEND
 from rksp.dynamics.simulator import ClosedLoopSimulator
 from rksp.dynamics.state import THETA
 from rksp.planner.core.problem import Goal
-from rksp.planner.npo.follow import WaypointFollower
+from rksp.planner.npo.follow import Flight, WaypointFollower
 from tests.planner.npo import scenes
 
 
-def test_the_follower_flies_a_waypoint_list_into_the_goal(los_sim: ClosedLoopSimulator) -> None:
+def _zigzag(los_sim: ClosedLoopSimulator) -> tuple[WaypointFollower, np.ndarray, Flight]:
+    """The follower of the open scene, its start state and its flight of the zigzag."""
     problem = scenes.problem()
     follower = WaypointFollower(los_sim, problem.checker, problem.goal)
     s0 = los_sim.initial_state(problem.start_state)
     flight = follower.fly(s0, scenes.ZIGZAG[1:])
     assert flight is not None
+    return follower, s0, flight
+
+
+def test_the_follower_flies_a_waypoint_list_into_the_goal(los_sim: ClosedLoopSimulator) -> None:
+    problem = scenes.problem()
+    follower, _, flight = _zigzag(los_sim)
     # one capture per waypoint, then the goal's
     assert len(flight.captures) == len(flight.capture_index) == len(scenes.ZIGZAG)
     assert list(flight.capture_index) == sorted(flight.capture_index)
@@ -75,11 +82,7 @@ def test_a_compiled_flight_is_the_leg_by_leg_flight(los_sim: ClosedLoopSimulator
 
 
 def test_a_flight_never_takes_more_than_its_budget(los_sim: ClosedLoopSimulator) -> None:
-    problem = scenes.problem()
-    follower = WaypointFollower(los_sim, problem.checker, problem.goal)
-    s0 = los_sim.initial_state(problem.start_state)
-    flight = follower.fly(s0, scenes.ZIGZAG[1:])
-    assert flight is not None
+    follower, s0, flight = _zigzag(los_sim)
     assert follower.fly(s0, scenes.ZIGZAG[1:], flight.steps) is not None
     assert follower.fly(s0, scenes.ZIGZAG[1:], flight.steps - 1) is None
 
