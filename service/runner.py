@@ -215,8 +215,13 @@ class Runner:
         worker, after its answer (:func:`rksp.service.replan_jobs.run_replan_refinement`)."""
         with self._lock:
             self._refining += 1
-        future = self._plans.submit(replan_jobs.run_replan_refinement, owner, request,
-                                    budget_s, repaired)
+        try:
+            future = self._plans.submit(replan_jobs.run_replan_refinement, owner, request,
+                                        budget_s, repaired)
+        except BaseException:
+            with self._lock:
+                self._refining -= 1          # never queued (the pool is shutting down)
+            raise
         future.add_done_callback(lambda done: self._refined(request, done))
 
     def _refined(self, request: dict[str, Any], done: Future[str]) -> None:
