@@ -148,7 +148,7 @@ class WaypointFollower:
         s, k, count, leg_start = s0, 0, 0, 0
         limit = min(self._leg_limit(s0, targets[0], n == 1), budget)
         while limit > 0:
-            flown, ks, applied = native(s, float(k), table, params)
+            flown, ks, applied = native(s, np.array([float(k)]), table, params)
             flown, ks = flown.T, np.rint(ks.ravel()).astype(int)
             done = np.nonzero(ks >= n)[0]
             end = int(done[0]) + 1 if len(done) else FLIGHT_CHUNK
