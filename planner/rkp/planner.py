@@ -19,7 +19,7 @@ vertex that steer gives, up to ``goal_chain`` edges while each comes nearer
 the goal used to pass it at the wrong depth (a 10 m ball; a depth change
 within the pitch limit takes ~5 m of run per metre) and wait for a goal
 sample to pick them, one at a time.  On ``clutter-10000`` (10 seeds, guided)
-the median time to the first path went from 0.85 to 0.62 s and the slowest
+the median time to the first path went from 0.83 to 0.61 s and the slowest
 from 12.5 to 2.9 s.
 
 The planner is assembled from OMPL-style parts, each defaulting to the
