@@ -24,7 +24,7 @@ group: the next contact dropped on such a route can leave no way around.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -121,7 +121,8 @@ class _Candidate:
     last: int
     checked: np.ndarray
     factor: np.ndarray
-    waypoints: np.ndarray
+    #: the waypoints, computed when asked (only a tried route's are)
+    waypoints: Callable[[], np.ndarray]
 
 
 def _candidate(plan: Trajectory, first: int, arc: np.ndarray, start_s: float,
@@ -140,8 +141,8 @@ def _candidate(plan: Trajectory, first: int, arc: np.ndarray, start_s: float,
     if last >= len(arc) or rise[0] < s0:
         return None
     along = arc[leave:last + 1] - s0
-    at = leave + np.r_[np.searchsorted(along, np.arange(0.0, along[-1], SHIFT_CHECK)),
-                       len(along) - 1]
+    at = leave + np.append(np.searchsorted(along, np.arange(0.0, along[-1], SHIFT_CHECK)),
+                           len(along) - 1)
     marks = leave + np.searchsorted(along, np.arange(SHIFT_SPACING, along[-1] - SHIFT_SPACING,
                                                      SHIFT_SPACING))
 
@@ -151,7 +152,7 @@ def _candidate(plan: Trajectory, first: int, arc: np.ndarray, start_s: float,
             factor
 
     checked, factor = shifted(at)
-    return _Candidate(leave, last, checked, factor, shifted(marks)[0])
+    return _Candidate(leave, last, checked, factor, lambda: shifted(marks)[0])
 
 
 def shifted_routes(plan: Trajectory, first: int, start: int, cp1: int, cp2: int,
@@ -176,5 +177,5 @@ def shifted_routes(plan: Trajectory, first: int, start: int, cp1: int, cp2: int,
             candidates.append((cramped, length, offset, axis, found))
     for cramped, length, offset, axis, found in sorted(candidates, key=lambda c: c[:2]):
         if _clear(checker, found.checked, found.factor):
-            yield Route(found.waypoints, first + found.leave, first + found.last, length,
+            yield Route(found.waypoints(), first + found.leave, first + found.last, length,
                         offset, axis, cramped)
