@@ -12,7 +12,7 @@ value whatever it finds (exceptions only for misuse).  The checks, in report ord
   sample, ``initial_control``) over the step between them;
 - ``dynamics_position|attitude|linear_velocity|angular_velocity``: each sample's
   held control, integrated by the model from its state over its own step (RK4,
-  sub-steps of at most 0.05 s), lands on the next state.
+  sub-steps of at most 0.1 s, the simulators' own), lands on the next state.
 
 Tolerances (:class:`FlyabilityLimits`, all overridable).  The Euler rates may pass
 their limits by ``rate_tolerance`` = 5 %, as the NPO certificate and the verifier
@@ -27,10 +27,10 @@ made the change may have had the longer one.  The thrust slew limit defaults to 
 thrust range over the thrust time constant, the first-order lag's steepest rate
 (20 N / 0.5 s = 40 N/s on the default vehicle, the verifier's figure): the vehicle
 table has none.  Dynamic consistency: 1e-3 m, 1e-4 rad, 1e-3 m/s, 1e-3 rad/s.  On
-a 2,000 s maze plan the replay (two RK4 sub-steps per 0.1 s) differs from sixteen
-by under 3e-9 m and 6e-8 rad/s, the simulators' single sub-step by under 2e-8 m
-and 6e-7 rad/s, and times written to 1 us move positions by 2e-6 m: the
-tolerances sit three orders above those errors, and below any real jump.
+the refined maze-like plan (15,681 samples) the replay's single RK4 sub-step per
+0.1 s differs from sixteen by under 4e-10 m, rad, m/s and rad/s (on a 2,000 s maze
+plan, by under 2e-8 m and 6e-7 rad/s), and times written to 1 us move positions by
+2e-6 m: the tolerances sit three orders above those errors, and below any real jump.
 
 Speed, about 0.1 s for 20,000 samples: the replay is one compiled CasADi step
 mapped over all samples; exact FCL distances are taken at every
@@ -77,9 +77,11 @@ from rksp.planner.core.scenario import Obstacle
 from rksp.planner.core.trajectory import Trajectory
 from rksp.planner.core.validity import GROWTH, MovingObstacle, ValidityChecker, space_time_gaps
 
-#: one call of the compiled replay integrates at most REPLAY_STEP s, in two RK4 sub-steps
-REPLAY_STEP = 0.1
-#: most replay calls per step (steps beyond 5 s get sub-steps beyond 0.05 s)
+#: one call of the compiled replay integrates at most REPLAY_STEP s, in REPLAY_SUBSTEPS
+#: RK4 sub-steps (one: the simulators' step; two cost twice as much for errors that were
+#: already five orders below the tolerances)
+REPLAY_STEP, REPLAY_SUBSTEPS = 0.1, 1
+#: most replay calls per step (steps beyond 5 s get sub-steps beyond 0.1 s)
 MAX_PIECES = 50
 #: every DISTANCE_STRIDE-th sample gets an exact FCL distance, the others when needed
 DISTANCE_STRIDE = 8
@@ -195,6 +197,12 @@ def _check(name: str, unit: str, values: np.ndarray, limit: float, comparison: s
                  None if first is None else float(t[first]))
 
 
+def _row_max(block: np.ndarray) -> np.ndarray:
+    """Each row's largest value of a narrow (n, k) block: column by column, which numpy
+    does 5-10 times faster than ``max(axis=1)`` over a few columns."""
+    return np.maximum.reduce([block[:, i] for i in range(block.shape[1])])
+
+
 #: steps of one compiled replay call (the last call of a trajectory is padded)
 REPLAY_CHUNK = 256
 
@@ -202,12 +210,12 @@ REPLAY_CHUNK = 256
 @lru_cache(maxsize=8)
 def _replay_step(vehicle: VehicleParameters, current: CurrentField
                  ) -> tuple[ca.Function, NativeFunction | None]:
-    """``x_next = RK4(f, x, u, h)`` in two sub-steps in ``current``: compiled to C when
-    possible, and ``REPLAY_CHUNK`` of them mapped as one native call (None without a
-    C compiler)."""
+    """``x_next = RK4(f, x, u, h)`` in ``REPLAY_SUBSTEPS`` sub-steps in ``current``:
+    compiled to C when possible, and ``REPLAY_CHUNK`` of them mapped as one native call
+    (None without a C compiler)."""
     x, u, h = ca.SX.sym("x", NX), ca.SX.sym("u", NU), ca.SX.sym("h")
     step = ca.Function("flyability_replay", [x, u, h],
-                       [rk4(auv_ode(vehicle, current), x, u, h, 2)])
+                       [rk4(auv_ode(vehicle, current), x, u, h, REPLAY_SUBSTEPS)])
     return compile_function(step)[0], compile_native(step.map(REPLAY_CHUNK))
 
 
@@ -262,12 +270,14 @@ def _dynamics(vehicle: VehicleParameters, current: CurrentField, trajectory: Tra
               limits: FlyabilityLimits
               ) -> list[Check]:
     defect = _replay(vehicle, current, trajectory) - trajectory.states[1:]
-    defect[:, ATTITUDE] = np.angle(np.exp(1j * defect[:, ATTITUDE]))
+    # attitude defects wrapped into [-pi, pi)
+    defect[:, ATTITUDE] = np.remainder(defect[:, ATTITUDE] + math.pi, 2.0 * math.pi) - math.pi
+    defect = np.abs(defect, out=defect)
     groups = (("position", POSITION, "m", 1.0, limits.position_tolerance_m),
               ("attitude", ATTITUDE, "deg", DEG, limits.attitude_tolerance_rad),
               ("linear_velocity", VELOCITY, "m/s", 1.0, limits.velocity_tolerance_m_s),
               ("angular_velocity", RATES, "deg/s", DEG, limits.angular_velocity_tolerance_rad_s))
-    return [_check(f"dynamics_{name}", unit, scale * np.abs(defect[:, part]).max(axis=1),
+    return [_check(f"dynamics_{name}", unit, scale * _row_max(defect[:, part]),
                    scale * tolerance, "<=", trajectory.t, offset=1)
             for name, part, unit, scale, tolerance in groups]
 
@@ -338,7 +348,7 @@ def _geometry(trajectory: Trajectory, problem: PlanningProblem,
                   or [np.full(len(t), np.inf)], axis=0)
     obstacles = checker.obstacles if static is None else tuple(static)
     return [_check("time_step", "s", np.diff(t), 0.0, ">", t, offset=1),
-            _check("bounds", "m", outside.max(axis=1), 0.0, "<=", t),
+            _check("bounds", "m", _row_max(outside), 0.0, "<=", t),
             _static(trajectory, obstacles, checker.clearance),
             _check("moving_clearance", "m", gaps, checker.clearance, ">=", t)]
 
@@ -364,9 +374,9 @@ def _actuators(trajectory: Trajectory, limits: FlyabilityLimits, initial: np.nda
     step = np.r_[step[:1] if step.size else [np.inf], step]
     change = np.abs(np.diff(np.vstack([initial, u]), axis=0)) / step[:, None]
     fins = [RUDDER, ELEVATOR]
-    return [_check("fin", "deg", DEG * np.abs(u[:, fins]).max(axis=1), DEG * limits.fin_max_rad,
+    return [_check("fin", "deg", DEG * _row_max(np.abs(u[:, fins])), DEG * limits.fin_max_rad,
                    "<=", t, tolerance=slack),
-            _check("fin_rate", "deg/s", DEG * change[:, fins].max(axis=1),
+            _check("fin_rate", "deg/s", DEG * _row_max(change[:, fins]),
                    DEG * limits.fin_rate_max_rad_s, "<=", t, tolerance=limits.slew_tolerance),
             _check("thrust_max", "N", u[:, THRUST], limits.thrust_max_n, "<=", t,
                    tolerance=slack),
