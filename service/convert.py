@@ -42,7 +42,7 @@ from rksp.planner.core.trajectory import Trajectory, json_value
 from rksp.planner.core.validity import MovingObstacle
 from rksp.planner.lrk.update import ObstacleUpdate, ReplanResult
 from rksp.planner.pipeline import PlanResult
-from rksp.service.wire_json import finite_samples
+from rksp.service.wire_json import FiniteSamples, finite_samples
 from rksp_client.types import Plan, PlanRequest, ReplanRequest, ReplanResponse, Scenario
 
 #: the fields of a re-plan request that change obstacles (a session's change set)
@@ -232,7 +232,7 @@ def replan_answer(plan_id: str, result: ReplanResult, start_t: float) -> dict[st
         simulated plan, so never answered as if it were one).
     """
     stats = finite_json({**json_value(result.stats), "tried": json_value(result.tried)})
-    section: list[dict[str, Any]] = []
+    section: FiniteSamples | list[dict[str, Any]] = []
     section_from_t = None
     tr = result.trajectory
     if result.status is not ReplanStatus.STILL_VALID and len(tr.t):
@@ -240,7 +240,7 @@ def replan_answer(plan_id: str, result: ReplanResult, start_t: float) -> dict[st
         water = None if tr.velocity_water is None else tr.velocity_water[first:]
         ahead = Trajectory(tr.t[first:], tr.states[first:], tr.controls[first:], water)
         section = finite_samples(ahead, f"the re-planned plan of {plan_id!r}")
-        section_from_t = section[0]["t"]
+        section_from_t = float(np.round(ahead.t[:1], 6)[0])   # as its first sample's t
     return {"plan_id": plan_id, "version": result.version, "status": result.status.value,
             "method": None if result.method is None else result.method.value,
             "section_from_t": section_from_t, "section": section, "stats": stats}
@@ -248,4 +248,7 @@ def replan_answer(plan_id: str, result: ReplanResult, start_t: float) -> dict[st
 
 def replan_response(plan_id: str, result: ReplanResult, start_t: float) -> ReplanResponse:
     """:func:`replan_answer` as the validated wire type."""
-    return ReplanResponse.model_validate(replan_answer(plan_id, result, start_t))
+    answer = replan_answer(plan_id, result, start_t)
+    section = answer["section"]
+    samples = section.as_list() if isinstance(section, FiniteSamples) else section
+    return ReplanResponse.model_validate({**answer, "section": samples})

@@ -7,6 +7,7 @@ import json
 import math
 
 import numpy as np
+import orjson
 import pytest
 
 from rksp.planner.core.trajectory import Trajectory
@@ -43,7 +44,7 @@ def _trajectory(n: int = 300) -> Trajectory:
 def test_checked_samples_are_written_by_the_fast_path_and_read_back_exactly() -> None:
     trajectory = _trajectory()
     samples = finite_samples(trajectory)
-    assert samples == trajectory.to_samples()
+    assert samples.as_list() == trajectory.to_samples()
     content = {"plan_id": "p", "section": samples, "stats": {"NaN": "a word"}, "n": 3}
     assert json.loads(encode(content)) == {**content, "section": trajectory.to_samples()}
     assert json.loads(encode({"section": samples})) == {"section": trajectory.to_samples()}
@@ -56,3 +57,20 @@ def test_a_non_finite_sample_is_refused_before_encoding_and_the_rest_still_scann
         finite_samples(trajectory, "the section")
     with pytest.raises(ValueError):
         encode({"section": finite_samples(_trajectory()), "stats": {"x": math.inf}})
+
+
+def test_a_sample_block_is_the_bytes_orjson_writes_for_its_samples() -> None:
+    # awkward numbers among them: signed zeros, tiny and huge magnitudes, integers,
+    # times that round at 1 us; and a plan through the water (its own velocity column)
+    trajectory = _trajectory(50)
+    trajectory.states[0, :6] = [0.0, -0.0, 1e-300, -1e300, 5e-324, 123456789012345680.0]
+    trajectory.controls[1] = [1.0, -2.0, 3e16]
+    times = trajectory.t.copy()
+    times[2] = 0.2000005
+    water = np.random.default_rng(2).normal(size=(50, 3))
+    for tr in (trajectory, Trajectory(times, trajectory.states, trajectory.controls, water)):
+        block = finite_samples(tr)
+        assert block.to_json() == orjson.dumps(tr.to_samples())
+        assert json.loads(block.to_json()) == tr.to_samples()
+    assert finite_samples(Trajectory(np.zeros(0), np.zeros((0, 12)), np.zeros((0, 3)))
+                          ).to_json() == b"[]"
