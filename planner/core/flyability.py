@@ -364,6 +364,16 @@ def _motion(trajectory: Trajectory, limits: FlyabilityLimits) -> list[Check]:
                    "<=", t, tolerance=rate)]
 
 
+def motion_failures(trajectory: Trajectory, vehicle: VehicleParameters) -> str | None:
+    """Why ``trajectory`` fails :func:`check_flyable`'s pitch or Euler rate checks, by
+    the vehicle's limits (None when it passes them): those alone, a twentieth of the whole
+    check's cost, for a caller that tries candidates and wants the cheap verdict on
+    the checks they most often fail first.  A None says nothing about the others."""
+    failed = [c.summary for c in _motion(trajectory, FlyabilityLimits.of(vehicle))
+              if not c.passed]
+    return "; ".join(f for f in failed if f) or None
+
+
 def _actuators(trajectory: Trajectory, limits: FlyabilityLimits, initial: np.ndarray
                ) -> list[Check]:
     """Amplitudes per sample; slews into each sample from the control before it

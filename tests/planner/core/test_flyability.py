@@ -334,3 +334,19 @@ def test_the_native_replay_matches_the_symbolic_step(problem: PlanningProblem,
         x = np.asarray(step.map(dt.size)(x, traj.controls[:-1].T, dt[None, :] / pieces))
     assert native.shape == (n - 1, 12)
     assert np.array_equal(native, x.T)
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_the_cheap_motion_verdict_fails_exactly_where_the_whole_check_fails_on_motion(
+        problem: PlanningProblem, case: str) -> None:
+    # motion_failures (pitch, Euler rates) gives the whole check's own summaries of
+    # those checks, and None where they pass whatever else fails
+    name, build = CASES[case]
+    trajectory, _, _ = build(problem)
+    report = check_flyable(trajectory, problem)
+    motion = [report.check(n).summary for n in ("pitch", "pitch_rate", "yaw_rate")
+              if not report.check(n).passed]
+    verdict = flyability.motion_failures(trajectory, problem.vehicle)
+    assert verdict == ("; ".join(s for s in motion if s) or None)
+    if name in ("pitch", "pitch_rate", "yaw_rate"):
+        assert verdict is not None and name.replace("_", " ") in verdict
