@@ -223,7 +223,9 @@ def replan_answer(plan_id: str, result: ReplanResult, start_t: float) -> dict[st
     ``refinement_follows``): for ``STILL_VALID`` no section; otherwise the new plan's
     samples from the last one at or before ``start_t`` on (``section_from_t`` is that
     sample's time; the re-planned sections and the re-timed rest of the plan all come
-    later).  ``stats`` are the call's figures with the methods ``tried``.
+    later), as a :class:`~rksp.service.wire_json.FiniteSamples` block, which
+    :func:`~rksp.service.wire_json.encode` writes from its arrays.  ``stats`` are the
+    call's figures with the methods ``tried``.
 
     Raises
     ------
