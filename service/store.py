@@ -12,7 +12,7 @@ Two stores implement :class:`SessionStore`: :class:`~rksp.service.store_sqlite.S
 :class:`~rksp.service.store_redis.RedisStore` (shared by replicas); in both a plan
 expires ``ttl_s`` after its last write.  :func:`open_store` picks one.
 
-Encoding (:func:`encode`, :func:`decode`): a 4-byte magic ``RKS2``, the 4-byte
+Encoding (:func:`encode`, :func:`decode`): a 4-byte magic ``RKS3``, the 4-byte
 little-endian length of a zlib stream (level ``COMPRESSION_LEVEL``), the stream,
 then raw bytes.  The arrays' float64 values (each array column-major, one after the
 other) are split into byte planes by significance (byte shuffle); the stream holds a
@@ -20,8 +20,9 @@ other) are split into byte planes by significance (byte shuffle); the stream hol
 scenario, options, updates, and each array's shape) and the high planes (exponent
 and leading mantissa bytes, which compress well); the low ``RAW_PLANES`` planes
 (near-random mantissa bytes) follow uncompressed, so a re-plan's write does not
-spend its time on bytes zlib cannot shrink.  Records of the earlier ``RKS1`` layout
-(one stream of everything) are still read.  Measured: see
+spend its time on bytes zlib cannot shrink.  Records of the earlier layouts are
+still read: ``RKS2`` (five raw planes, not six) and ``RKS1`` (one stream of
+everything).  Measured: see
 ``tests/service/test_store.py``, which bounds the size.  Arrays round-trip bit-exact.
 """
 
@@ -39,15 +40,20 @@ import numpy as np
 
 from rksp.planner.core.trajectory import Trajectory, json_value
 
-MAGIC = b"RKS2"
+MAGIC = b"RKS3"
+MAGIC_V2 = b"RKS2"          # five raw planes
 MAGIC_V1 = b"RKS1"
 #: zlib's fastest level: a re-plan writes a version before it answers, and level 6
 #: took 1.7x as long for 1 % less (a 4,000-sample plan: 12 ms, 375 kB)
 COMPRESSION_LEVEL = 1
 #: the low byte planes (least significant mantissa bytes), stored as they are: zlib
-#: takes 5 of its 6 ms on them for 4 % (planes 0-4 of a refined plan compress to
-#: 0.96, 0.98, 0.96, 0.92, 0.82 of their size; planes 5-7 to 0.65, 0.31, 0.04)
-RAW_PLANES = 5
+#: takes 5 of its 6 ms on planes 0-4 for 4 % (planes 0-4 of a refined plan compress
+#: to 0.96, 0.98, 0.96, 0.92, 0.82 of their size; planes 5-7 to 0.65, 0.31, 0.04), and
+#: on a re-planned one plane 5 took 1.8 of the 3.1 ms left for 0.80 (planes 6-7: 0.31,
+#: 0.03 in 1.0 ms)
+RAW_PLANES = 6
+#: raw planes by layout
+_RAW = {MAGIC: RAW_PLANES, MAGIC_V2: 5}
 _ARRAYS = ("t", "states", "controls", "velocity_water")
 _COLUMNS = {"states": 12, "controls": 3, "velocity_water": 3}
 DEFAULT_KEEP_VERSIONS = 20
@@ -195,26 +201,32 @@ def encode(record: PlanRecord) -> bytes:
             header[f.name] = value
     header["arrays"] = shapes
     text = json.dumps(header, separators=(",", ":"), default=json_value).encode()
-    planes = _planes(arrays)
+    return _packed(text, _planes(arrays), MAGIC)
+
+
+def _packed(text: bytes, planes: np.ndarray, magic: bytes) -> bytes:
+    """The header ``text`` and the byte ``planes`` (8, n) in the layout of ``magic``."""
+    raw = _RAW[magic]
     packed = zlib.compress(b"".join([struct.pack("<I", len(text)), text,
-                                     planes[RAW_PLANES:].tobytes()]), COMPRESSION_LEVEL)
-    return b"".join([MAGIC, struct.pack("<I", len(packed)), packed,
-                     planes[:RAW_PLANES].tobytes()])
+                                     planes[raw:].tobytes()]), COMPRESSION_LEVEL)
+    return b"".join([magic, struct.pack("<I", len(packed)), packed, planes[:raw].tobytes()])
 
 
 def decode(blob: bytes) -> PlanRecord:
-    """The record :func:`encode` gave ``blob`` (or the earlier ``RKS1`` layout gave it).
+    """The record :func:`encode` gave ``blob`` (or the earlier ``RKS2`` or ``RKS1``
+    layout gave it).
 
     Raises
     ------
     ValueError
         When ``blob`` is not an encoded record.
     """
-    if blob[:4] not in (MAGIC, MAGIC_V1):
+    if blob[:4] not in (MAGIC, MAGIC_V2, MAGIC_V1):
         raise ValueError("not an encoded plan record (bad magic)")
     try:
         if blob[:4] == MAGIC_V1:
             return _decode_v1(blob)
+        raw = _RAW[blob[:4]]
         (size,) = struct.unpack_from("<I", blob, 4)
         payload = zlib.decompress(blob[8:8 + size])
         low = np.frombuffer(blob, dtype=np.uint8, offset=8 + size)
@@ -224,10 +236,9 @@ def decode(blob: bytes) -> PlanRecord:
         shapes = header.pop("arrays")
         present = [name for name in _ARRAYS if shapes[name] is not None]
         count = sum(int(np.prod(shapes[name])) for name in present)
-        if low.size != RAW_PLANES * count or high.size != (8 - RAW_PLANES) * count:
+        if low.size != raw * count or high.size != (8 - raw) * count:
             raise ValueError("truncated arrays")
-        planes = np.vstack([low.reshape(RAW_PLANES, count),
-                            high.reshape(8 - RAW_PLANES, count)])
+        planes = np.vstack([low.reshape(raw, count), high.reshape(8 - raw, count)])
         values = _arrays(planes, [tuple(shapes[name]) for name in present])
         header.update(dict.fromkeys(_ARRAYS))
         header.update(zip(present, values, strict=True))

@@ -212,9 +212,9 @@ def test_20000_sample_plan_encodes_well_under_its_json() -> None:
     blob = encode(rec)
     json_text = len(json.dumps(json_value(rec.trajectory)))   # the shared format's samples
     raw = 8 * 20_000 * (1 + 12 + 3 + 3)
-    assert len(blob) < 0.25 * json_text       # measured: 0.20 (JSON text 10.5 MB)
-    assert len(blob) < 0.75 * raw             # measured: 0.70 of raw float64's 3.04 MB
-    assert len(blob) < 2.4e6                  # measured: 2.14 MB, 107 B a sample
+    assert len(blob) < 0.25 * json_text       # measured: 0.22 (JSON text 10.5 MB)
+    assert len(blob) < 0.8 * raw              # measured: 0.76 of raw float64's 3.04 MB
+    assert len(blob) < 2.5e6                  # measured: 2.31 MB, 116 B a sample
     assert decode(blob) == rec
 
 
@@ -237,11 +237,25 @@ def _v1_blob(rec: PlanRecord) -> bytes:
     return b"RKS1" + zlib.compress(b"".join([struct.pack("<I", len(text)), text, *arrays]))
 
 
+def _v2_blob(rec: PlanRecord) -> bytes:
+    """``rec`` in the earlier RKS2 layout: as RKS3, with five raw byte planes, not six."""
+    blob = encode(rec)
+    (size,) = struct.unpack_from("<I", blob, 4)
+    payload = zlib.decompress(blob[8:8 + size])
+    (length,) = struct.unpack_from("<I", payload)
+    count = (len(blob) - 8 - size) // 6
+    planes = np.vstack([np.frombuffer(blob, np.uint8, offset=8 + size).reshape(6, count),
+                        np.frombuffer(payload, np.uint8, offset=4 + length).reshape(2, count)])
+    packed = zlib.compress(payload[:4 + length] + planes[5:].tobytes())
+    return b"RKS2" + struct.pack("<I", len(packed)) + packed + planes[:5].tobytes()
+
+
 @pytest.mark.parametrize("water", [True, False])
-def test_records_of_the_earlier_layout_are_still_read(water: bool) -> None:
+def test_records_of_the_earlier_layouts_are_still_read(water: bool) -> None:
     rec = record(n=500, water=water)
     assert decode(_v1_blob(rec)) == rec
-    assert encode(rec)[:4] == b"RKS2" and decode(encode(rec)) == rec
+    assert decode(_v2_blob(rec)) == rec
+    assert encode(rec)[:4] == b"RKS3" and decode(encode(rec)) == rec
 
 
 def test_a_truncated_record_is_refused() -> None:
