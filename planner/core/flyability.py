@@ -32,10 +32,11 @@ the refined maze-like plan (15,681 samples) the replay's single RK4 sub-step per
 plan, by under 2e-8 m and 6e-7 rad/s), and times written to 1 us move positions by
 2e-6 m: the tolerances sit three orders above those errors, and below any real jump.
 
-Speed, about 0.1 s for 20,000 samples: the replay is one compiled CasADi step
-mapped over all samples; exact FCL distances are taken at every
-``DISTANCE_STRIDE``-th sample and, bounded from those (a distance is 1-Lipschitz),
-at the others only where they may be the least or within the clearance.
+Speed: 44 ms for the refined maze-like plan's 15,681 samples (on a 2.1 GHz Xeon):
+the replay is one compiled CasADi step mapped over all samples; exact FCL
+distances are taken at every ``DISTANCE_STRIDE``-th sample and, bounded from those
+(a distance is 1-Lipschitz), at the others only where they may be the least or
+within the clearance.
 """
 
 from __future__ import annotations
