@@ -198,6 +198,21 @@ class NativeFunction:
         return outputs
 
 
+def in_column_chunks(native: NativeFunction, width: int, *inputs: np.ndarray) -> np.ndarray:
+    """The first output of ``native``, a function mapped over ``width`` columns, for
+    inputs (rows, n) of any number ``n`` of columns: native calls of ``width`` columns,
+    the last padded with copies of its last column, the padding's output dropped."""
+    n = inputs[0].shape[1]
+    out = np.empty((native.shapes_out[0][0], n))
+    for a in range(0, n, width):
+        b = min(a + width, n)
+        parts = [v[:, a:b] for v in inputs]
+        if b - a < width:
+            parts = [np.pad(v, ((0, 0), (0, width - (b - a))), mode="edge") for v in parts]
+        out[:, a:b] = native(*parts)[0][:, :b - a]
+    return out
+
+
 def compile_native(function: ca.Function) -> NativeFunction | None:
     """``function`` compiled and wrapped as a :class:`NativeFunction`, or None."""
     library = shared_object(function)

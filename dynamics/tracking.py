@@ -33,7 +33,7 @@ import casadi as ca
 import numpy as np
 
 from rksp.dynamics.actuators import drive_actuators
-from rksp.dynamics.compiled import NativeFunction, compile_native
+from rksp.dynamics.compiled import NativeFunction, compile_native, in_column_chunks
 from rksp.dynamics.current import STILL_WATER, CurrentField
 from rksp.dynamics.integrator import rk4
 from rksp.dynamics.model import auv_ode
@@ -82,17 +82,7 @@ class FineStepper:
         native = _fine_columns(self._p, self._current) if self._native is not None else None
         if native is None:
             return np.asarray(self._symbolic.map(x.shape[1])(x, u, h))
-        n = x.shape[1]
-        out = np.empty((NX, n))
-        for a in range(0, n, FINE_COLUMNS):
-            b = min(a + FINE_COLUMNS, n)
-            xs, us = x[:, a:b], u[:, a:b]
-            if b - a < FINE_COLUMNS:
-                pad = FINE_COLUMNS - (b - a)
-                xs, us = np.pad(xs, ((0, 0), (0, pad)), mode="edge"), np.pad(
-                    us, ((0, 0), (0, pad)), mode="edge")
-            out[:, a:b] = native(xs, us, np.full((1, FINE_COLUMNS), h))[0][:, :b - a]
-        return out
+        return in_column_chunks(native, FINE_COLUMNS, x, u, np.full((1, x.shape[1]), h))
 
 
 @lru_cache(maxsize=8)

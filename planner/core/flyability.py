@@ -53,7 +53,12 @@ import casadi as ca
 import numpy as np
 
 from rksp.dynamics.actuators import thrust_rate_max, trimmed
-from rksp.dynamics.compiled import NativeFunction, compile_function, compile_native
+from rksp.dynamics.compiled import (
+    NativeFunction,
+    compile_function,
+    compile_native,
+    in_column_chunks,
+)
 from rksp.dynamics.current import STILL_WATER, CurrentField
 from rksp.dynamics.integrator import rk4
 from rksp.dynamics.model import auv_ode, euler_rates
@@ -227,23 +232,6 @@ def warm_up_flyability(vehicle: VehicleParameters, current: CurrentField | None 
     _replay_step(vehicle, current if current is not None else STILL_WATER)
 
 
-def _replay_native(chunk: NativeFunction, x: np.ndarray, u: np.ndarray, h: np.ndarray
-                   ) -> np.ndarray:
-    """One step of every column of ``x`` (12, n) under ``u`` (3, n) over ``h`` (n,) s, in
-    native calls of ``REPLAY_CHUNK`` columns."""
-    n = x.shape[1]
-    out = np.empty((NX, n))
-    for a in range(0, n, REPLAY_CHUNK):
-        b = min(a + REPLAY_CHUNK, n)
-        pad = REPLAY_CHUNK - (b - a)
-        xs, us, hs = x[:, a:b], u[:, a:b], h[a:b]
-        if pad:
-            xs, us, hs = (np.pad(v, [(0, 0)] * (v.ndim - 1) + [(0, pad)], mode="edge")
-                          for v in (xs, us, hs))
-        out[:, a:b] = chunk(xs, us, hs[None, :])[0][:, :b - a]
-    return out
-
-
 def _replay(vehicle: VehicleParameters, current: CurrentField,
             trajectory: Trajectory) -> np.ndarray:
     """States (N-1, 12) reached from each sample's state under its held control over
@@ -259,7 +247,7 @@ def _replay(vehicle: VehicleParameters, current: CurrentField,
     u, h = trajectory.controls[:-1].T, dt / pieces
     if chunk is not None and np.isfinite(h).all():
         for _ in range(pieces):
-            x = _replay_native(chunk, x, u, h)
+            x = in_column_chunks(chunk, REPLAY_CHUNK, x, u, h[None, :])
         return x.T
     mapped = step.map(dt.size)
     for _ in range(pieces):
