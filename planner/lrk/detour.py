@@ -106,6 +106,18 @@ def _dense(points: np.ndarray, spacing: float = LINE_SPACING) -> np.ndarray:
     return np.vstack([*pieces, points[-1:]])
 
 
+def _into_goal(points: np.ndarray, goal: np.ndarray) -> np.ndarray:
+    """The waypoints of a route that ends in the goal region, up to the first within
+    ``DETOUR_GOAL_REACH`` m of the goal's centre: from there the flight turns straight
+    into the goal.  A waypoint nearer the goal than the vehicle's turning circle makes
+    the autopilot turn onto it and circle back (on the service bench's pattern, where
+    earlier detours had pushed a plan's end to 6 m from the bound, every flight that
+    kept the plan's last points ran out of bounds or into an older sphere, and the call
+    went on to a local tree: 150 ms instead of 30)."""
+    near = np.linalg.norm(points - goal, axis=1) <= DETOUR_GOAL_REACH
+    return points[:int(np.argmax(near))] if near.any() else points
+
+
 def _routes(builder: SectionBuilder, plan: Trajectory, ls: int, start: int, lead: np.ndarray,
             cp1: int, cp2: int, chains: Sequence[np.ndarray], lg: int,
             static: list[Obstacle]) -> Iterator[tuple[np.ndarray, int, int]]:
@@ -163,6 +175,7 @@ def detours(builder: SectionBuilder, plan: Trajectory, ls: int, cp1: int, cp2: i
             return
         if end >= near_end:
             end = len(plan.t) - 1
+            points = _into_goal(points, builder.problem.goal.position)
         s0, t0 = builder.root(plan, leave), float(plan.t[leave])
         goal = (builder.problem.goal if end == len(plan.t) - 1 else
                 Goal(plan.states[end, :3].copy(), DETOUR_CAPTURE, float(plan.states[end, 5]),
