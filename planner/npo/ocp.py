@@ -239,13 +239,22 @@ def _objective(shape: OCPShape, Z: Expr, rates: Expr, T: Expr, terms: Expr) -> E
     return energy_cost(Z, T, shape.nodes, shape.current, terms) + penalties
 
 
+#: MUMPS's fill-reducing ordering: approximate minimum degree.  Its default (automatic,
+#: which chose as METIS does here) took 18-23 % longer per solve on the built-in
+#: scenarios' refinements (maze-like seeds 0-1: 4.07 and 7.08 s against 3.29 and
+#: 5.81 s; narrow-passage 1.57/1.38 against 1.21/1.15 s; open-water 0.48/0.46 against
+#: 0.42/0.42 s), with the same iterations and optima (2-core Xeon, 2026-12-14)
+MUMPS_PIVOT_ORDER = 0
+
+
 def _ipopt_options(callback: DeadlineCallback) -> dict[str, Any]:
     # NaN trial points (RK4 over a wild step) are rejected by IPOPT's line search;
     # the outcome is in the status, so their evaluation warnings are not printed
     return {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False,
             "show_eval_warnings": False,
             "ipopt.tol": 1e-6, "ipopt.acceptable_tol": 1e-4, "ipopt.max_iter": 500,
-            "ipopt.mu_strategy": "adaptive", "iteration_callback": callback, **JIT_OPTIONS}
+            "ipopt.mu_strategy": "adaptive", "ipopt.mumps_pivot_order": MUMPS_PIVOT_ORDER,
+            "iteration_callback": callback, **JIT_OPTIONS}
 
 
 def _decision_variables(n: int) -> tuple[Expr, Expr, Expr, Expr]:
