@@ -12,7 +12,14 @@ ends with the plan (a contact dropped near the goal leaves no plan to return
 to) or within ``DETOUR_GOAL_REACH`` m of its end (no room there to turn onto
 the plan's heading: on the service bench's pattern, three of four vehicles'
 detours circled such an end point and their calls went on to a local tree,
-0.4 s instead of 30 ms).  The routes (at most ``DETOUR_FLIGHTS`` flown):
+0.4 s instead of 30 ms; a refined plan often ends in a turn at the vehicle's
+rate limit onto the goal, 80 m of it on that pattern, and end points on that
+arc are missed: at 60 m instead of 40, in process, 122 flights instead of 158
+in 48 calls, 51 instead of 89 failed, p95 44 instead of 52 ms; at 80 and 100 m
+one call went on to a local tree, 210 ms; ``bench.detour`` p95 25 instead of
+41 ms).  Such a route turns into the goal from its last point more than
+``GOAL_TURN_IN`` m from the goal's centre (:func:`_into_goal`).  The routes (at
+most ``DETOUR_FLIGHTS`` flown):
 
 - the plan's path shifted aside, up or down, shortest first
   (:mod:`rksp.planner.lrk.shift`): where obstacles have piled up beside the
@@ -74,7 +81,8 @@ DETOUR_CAPTURE = 8.0     # m, how near the plan a detour's end must come
 DETOUR_HEADING = 0.35    # rad, how near the plan's heading there
 DETOUR_STRETCH = 1.6     # a detour may take this many times its route's length
 DETOUR_FLIGHTS = 12      # routes flown at most in one call
-DETOUR_GOAL_REACH = 40.0  # m of path before the plan's end: a route ending there ends in the goal
+DETOUR_GOAL_REACH = 60.0  # m of path before the plan's end: a route ending there ends in the goal
+GOAL_TURN_IN = 40.0      # m from the goal's centre within which a route into it keeps no point
 SHIFTS_FIRST = 3         # shifted routes tried before any chain route
 LINE_SPACING = 1.0       # m between the points of a chain route's line when it is checked
 
@@ -108,13 +116,13 @@ def _dense(points: np.ndarray, spacing: float = LINE_SPACING) -> np.ndarray:
 
 def _into_goal(points: np.ndarray, goal: np.ndarray) -> np.ndarray:
     """The waypoints of a route that ends in the goal region, up to the first within
-    ``DETOUR_GOAL_REACH`` m of the goal's centre: from there the flight turns straight
+    ``GOAL_TURN_IN`` m of the goal's centre: from there the flight turns straight
     into the goal.  A waypoint nearer the goal than the vehicle's turning circle makes
     the autopilot turn onto it and circle back (on the service bench's pattern, where
     earlier detours had pushed a plan's end to 6 m from the bound, every flight that
     kept the plan's last points ran out of bounds or into an older sphere, and the call
     went on to a local tree: 150 ms instead of 30)."""
-    near = np.linalg.norm(points - goal, axis=1) <= DETOUR_GOAL_REACH
+    near = np.linalg.norm(points - goal, axis=1) <= GOAL_TURN_IN
     return points[:int(np.argmax(near))] if near.any() else points
 
 

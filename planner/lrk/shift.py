@@ -125,13 +125,27 @@ class _Candidate:
     waypoints: Callable[[], np.ndarray]
 
 
-def _candidate(plan: Trajectory, first: int, arc: np.ndarray, start_s: float,
-               span: tuple[float, float], direction: np.ndarray, offset: float, axis: str,
-               ramp: float) -> _Candidate | None:
-    """The shifted path that leaves the plan at the sample ``start_s`` m of path from
-    sample ``first``, or earlier where the ramp needs the room (``arc``: the path's arc
-    from ``first``; ``direction``: the shift's per sample); None when there is no room
-    to shift and come back."""
+@dataclass(frozen=True)
+class _Frame:
+    """Where a shift of one size (either sign) runs along the plan: the sample it leaves
+    at and its last one (indices into the arc from the first sample), the samples
+    where it is checked (one every ``SHIFT_CHECK`` m of path, and its end) with their
+    shift factors, and the samples of its waypoints (one every ``SHIFT_SPACING`` m)
+    with theirs."""
+
+    leave: int
+    last: int
+    at: np.ndarray
+    factor: np.ndarray
+    marks: np.ndarray
+    mark_factor: np.ndarray
+
+
+def _frame(arc: np.ndarray, start_s: float, span: tuple[float, float], axis: str,
+           ramp: float) -> _Frame | None:
+    """The frame of a shift that leaves the plan at the sample ``start_s`` m of path from
+    the first sample, or earlier where the ramp needs the room (``arc``: the path's arc
+    from the first sample); None when there is no room to shift and come back."""
     s1, s2 = span
     leave = int(np.searchsorted(arc, min(start_s, max(0.0, s1 - ramp - SHIFT_SPACING))))
     s0 = arc[leave]
@@ -145,14 +159,19 @@ def _candidate(plan: Trajectory, first: int, arc: np.ndarray, start_s: float,
                            len(along) - 1)
     marks = leave + np.searchsorted(along, np.arange(SHIFT_SPACING, along[-1] - SHIFT_SPACING,
                                                      SHIFT_SPACING))
+    return _Frame(leave, last, at, _profile(arc[at], rise, fall, axis), marks,
+                  _profile(arc[marks], rise, fall, axis))
 
-    def shifted(index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        factor = _profile(arc[index], rise, fall, axis)
-        return plan.states[first + index, :3] + offset * factor[:, None] * direction[index], \
-            factor
 
-    checked, factor = shifted(at)
-    return _Candidate(leave, last, checked, factor, lambda: shifted(marks)[0])
+def _candidate(plan: Trajectory, first: int, frame: _Frame, direction: np.ndarray,
+               offset: float) -> _Candidate:
+    """The plan's path shifted by ``offset`` m along ``direction`` (per sample from
+    ``first``) in ``frame``."""
+    def shifted(index: np.ndarray, factor: np.ndarray) -> np.ndarray:
+        return plan.states[first + index, :3] + offset * factor[:, None] * direction[index]
+
+    return _Candidate(frame.leave, frame.last, shifted(frame.at, frame.factor), frame.factor,
+                      lambda: shifted(frame.marks, frame.mark_factor))
 
 
 def shifted_routes(plan: Trajectory, first: int, start: int, cp1: int, cp2: int,
@@ -167,11 +186,14 @@ def shifted_routes(plan: Trajectory, first: int, start: int, cp1: int, cp2: int,
     shifts = [(sign * d, "side") for d in HORIZONTAL_SHIFTS for sign in (1.0, -1.0)]
     shifts += [(sign * d, "depth") for d in VERTICAL_SHIFTS for sign in (-1.0, 1.0)]
     candidates = []
+    frames: dict[tuple[float, str], _Frame | None] = {}     # a size's frame serves both signs
     for offset, axis in shifts:
-        found = _candidate(plan, first, arc, float(arc[start - first]), span,
-                           directions[axis], offset, axis,
-                           _ramp_length(offset, axis, turn_radius))
-        if found is not None:
+        if (abs(offset), axis) not in frames:
+            frames[abs(offset), axis] = _frame(arc, float(arc[start - first]), span, axis,
+                                               _ramp_length(offset, axis, turn_radius))
+        frame = frames[abs(offset), axis]
+        if frame is not None:
+            found = _candidate(plan, first, frame, directions[axis], offset)
             length = float(np.linalg.norm(np.diff(found.checked, axis=0), axis=1).sum())
             cramped = _room(checker, found.checked) < BOUND_ROOM
             candidates.append((cramped, length, offset, axis, found))

@@ -242,7 +242,7 @@ def test_a_chain_whose_approach_meets_an_older_obstacle_comes_after_the_clear_on
 
 def test_a_route_into_the_goal_turns_in_before_its_points_near_the_goal() -> None:
     """Where a detour flies on into the goal, its route ends at its last point farther
-    than ``DETOUR_GOAL_REACH`` m from the goal's centre: the plan's own last points (a
+    than ``GOAL_TURN_IN`` m from the goal's centre: the plan's own last points (a
     hook onto the goal, say) would make the autopilot circle back onto them."""
     from rksp.planner.lrk import detour
 
@@ -251,7 +251,7 @@ def test_a_route_into_the_goal_turns_in_before_its_points_near_the_goal() -> Non
                       [386.0, 364.0, 17.0], [300.0, 380.0, 15.0]])
     cut = detour._into_goal(route, goal)
     assert cut.tolist() == route[:2].tolist()       # the third lies 31 m from the goal
-    assert (np.linalg.norm(cut - goal, axis=1) > detour.DETOUR_GOAL_REACH).all()
+    assert (np.linalg.norm(cut - goal, axis=1) > detour.GOAL_TURN_IN).all()
     far = route[:2]
     assert detour._into_goal(far, goal).tolist() == far.tolist()
     assert detour._into_goal(route[2:4], goal).shape == (0, 3)   # straight into the goal
