@@ -191,6 +191,7 @@ def main() -> None:
         server = Server(Path(tmp), {"RKSP_WORKERS": "2", "RKSP_QUEUE_LIMIT": "64",
                                     "RKSP_REPLAN_WORKERS": str(replanning),
                                     "RKSP_PLANNING_NICE": str(defaults.planning_nice),
+                                    "RKSP_PLANNING_IDLE": str(int(defaults.planning_idle)),
                                     "RKSP_WARM_NODE_COUNTS": ",".join(
                                         map(str, defaults.warm_node_counts))})
         try:

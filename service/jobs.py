@@ -95,8 +95,9 @@ _WORKER = WorkerState()
 def init_worker(data_dir: str, redis_url: str | None, ttl_s: float,
                 events: Any = None, node_counts: tuple[int, ...] = (), nice: int = 0,
                 handoff: str | None = None, auto_checkpoint: bool = True,
-                warm_replans: bool = False) -> None:
-    """Process initialiser of the pools: run ``nice`` steps nicer, open the store, keep
+                warm_replans: bool = False, idle: bool = False) -> None:
+    """Process initialiser of the pools: run ``nice`` steps nicer (``idle``: also under
+    the ``SCHED_IDLE`` policy, :func:`idle_policy`), open the store, keep
     the progress queue, look for cancellation flags in ``data_dir``, leave large
     answers in ``handoff`` (a re-planning pool's), and warm the compiled model and the
     whole-plan solvers of ``node_counts`` shooting intervals; ``auto_checkpoint``: the
@@ -104,11 +105,31 @@ def init_worker(data_dir: str, redis_url: str | None, ttl_s: float,
     ``warm_replans``: fly a re-plan at warm-up (a re-planning process's)."""
     if nice:
         os.nice(nice)
+    if idle:
+        idle_policy()
     _WORKER.handoff = None if handoff is None else Path(handoff)
     _WORKER.store = open_store(Path(data_dir), redis_url, ttl_s,
                                auto_checkpoint=auto_checkpoint)
     _WORKER.events, _WORKER.cancelled = events, _flag_file_check(Path(data_dir))
     _WORKER.warm_s = warm_up(node_counts, replans=warm_replans)
+
+
+def idle_policy() -> bool:
+    """Put this process under Linux's ``SCHED_IDLE`` scheduling policy (a core only when
+    no other process wants it); whether it could.  Where it cannot (another system, a
+    sandbox that forbids it), a warning says so and the process keeps its niceness."""
+    policy = getattr(os, "SCHED_IDLE", None)
+    if policy is None or not hasattr(os, "sched_setscheduler"):
+        LOG.warning("no SCHED_IDLE policy on this system: the planning workers run at"
+                    " their niceness only")
+        return False
+    try:
+        os.sched_setscheduler(0, policy, os.sched_param(0))
+    except OSError as err:
+        LOG.warning("SCHED_IDLE refused (%s): the planning workers run at their niceness"
+                    " only", err)
+        return False
+    return True
 
 
 def configure_worker(store: SessionStore, events: Any,

@@ -32,17 +32,18 @@ MEMORY_DIR = Path("/dev/shm")
 def worker_pool(settings: Settings, size: int, events: Any = None,
                 node_counts: tuple[int, ...] = (), nice: int = 0,
                 handoff: Path | None = None, auto_checkpoint: bool = True,
-                warm_replans: bool = False) -> ProcessPoolExecutor:
+                warm_replans: bool = False, idle: bool = False) -> ProcessPoolExecutor:
     """``size`` spawned worker processes, each opening the store and warming up
     (:func:`rksp.service.jobs.init_worker`: the model, and the whole-plan solvers of
-    ``node_counts`` intervals), ``nice`` steps nicer than the server; ``events``: their
+    ``node_counts`` intervals), ``nice`` steps nicer than the server (``idle``: under the
+    ``SCHED_IDLE`` policy, :func:`rksp.service.jobs.idle_policy`); ``events``: their
     progress queue; ``handoff``: where they leave large answers; ``auto_checkpoint``:
     whether their commits checkpoint the embedded store; ``warm_replans``: whether each
     flies a re-plan as it warms up (a re-planning process)."""
     context = multiprocessing.get_context("spawn")
     init_args = (str(settings.data_dir), settings.redis_url, settings.session_ttl_s, events,
                  node_counts, nice, None if handoff is None else str(handoff),
-                 auto_checkpoint, warm_replans)
+                 auto_checkpoint, warm_replans, idle)
     return ProcessPoolExecutor(size, mp_context=context, initializer=jobs.init_worker,
                                initargs=init_args)
 

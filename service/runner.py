@@ -122,7 +122,8 @@ class Runner:
         queue = multiprocessing.get_context("spawn").Queue()
         self.events = EventHub(queue)
         self._plans = worker_pool(settings, settings.workers, queue,
-                                  settings.warm_node_counts, settings.planning_nice)
+                                  settings.warm_node_counts, settings.planning_nice,
+                                  idle=settings.planning_idle)
         self._replans = ReplanPool(settings, queue)
         self._jobs: dict[str, Job] = {}
         self._lock = threading.Lock()

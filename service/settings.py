@@ -13,6 +13,7 @@ variable and the reason, before anything starts.
 | ``RKSP_WORKERS`` | planning worker processes of the embedded pool | 2 |
 | ``RKSP_REPLAN_WORKERS`` | re-planning processes (every API replica has its own) | 2 |
 | ``RKSP_PLANNING_NICE`` | niceness added to the planning workers (0-19) | 10 |
+| ``RKSP_PLANNING_IDLE`` | planning workers under Linux's ``SCHED_IDLE`` policy (1/0) | 1 |
 | ``RKSP_QUEUE_LIMIT`` | planning jobs waiting or running before 503 | 8 |
 | ``RKSP_MAX_BUDGET_S`` | the largest ``time_budget_s`` a request gets (s) | 120 |
 | ``RKSP_MAX_BODY_BYTES`` | the largest request body (bytes) | 20,000,000 |
@@ -25,7 +26,13 @@ A planning worker builds the whole-plan solvers of ``RKSP_WARM_NODE_COUNTS``
 Re-plans are answered by their own processes, and latency decides there: the
 planning workers of the embedded pool (plans, and the refinements that follow
 re-plans) run ``RKSP_PLANNING_NICE`` steps nicer, so a re-plan gets a core when
-the planners keep them all busy.
+the planners keep them all busy; and, with ``RKSP_PLANNING_IDLE`` (the default,
+on Linux), under the ``SCHED_IDLE`` scheduling policy: a core only when no other
+process wants it.  At niceness 10 alone the refinements that follow each round
+of re-plans still took about a tenth of a core from the re-plans: the 4-vehicle
+/replan p95 of ``bench.service --replan-only`` was 95-123 ms in four runs; idle,
+76-94 ms in six (with no refinements at all: 81 and 93 ms).  A plan runs as fast
+as before wherever the machine has a core to spare, and waits where it has not.
 """
 
 from __future__ import annotations
@@ -58,6 +65,7 @@ class Settings:
     workers: int = 2
     replan_workers: int = 2
     planning_nice: int = 10
+    planning_idle: bool = True
     queue_limit: int = 8
     max_budget_s: float = 120.0
     max_body_bytes: int = 20_000_000
@@ -78,6 +86,7 @@ class Settings:
             workers=_integer(env, "RKSP_WORKERS", 2, 1, 64),
             replan_workers=_integer(env, "RKSP_REPLAN_WORKERS", 2, 1, 64),
             planning_nice=_integer(env, "RKSP_PLANNING_NICE", 10, 0, 19),
+            planning_idle=_boolean(env, "RKSP_PLANNING_IDLE", True),
             queue_limit=_integer(env, "RKSP_QUEUE_LIMIT", 8, 1, 10_000),
             max_budget_s=_seconds(env, "RKSP_MAX_BUDGET_S", 120.0),
             max_body_bytes=_integer(env, "RKSP_MAX_BODY_BYTES", 20_000_000, 1_000, 10**9),
@@ -98,6 +107,19 @@ def _integer(env: Mapping[str, str], name: str, default: int, low: int, high: in
     if not low <= value <= high:
         raise SettingsError(name, f"must be in [{low}, {high}], got {value}")
     return value
+
+
+_TRUE, _FALSE = ("1", "true", "yes", "on"), ("0", "false", "no", "off")
+
+
+def _boolean(env: Mapping[str, str], name: str, default: bool) -> bool:
+    text = env.get(name)
+    if text is None or not text.strip():
+        return default
+    word = text.strip().lower()
+    if word not in _TRUE + _FALSE:
+        raise SettingsError(name, f"must be one of {'/'.join(_TRUE + _FALSE)}, got {text!r}")
+    return word in _TRUE
 
 
 def _seconds(env: Mapping[str, str], name: str, default: float) -> float:

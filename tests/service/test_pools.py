@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -11,7 +12,7 @@ import pytest
 from rksp.planner.core.scenario import builtin_scenario
 from rksp.service import jobs
 from rksp.service.jobs import JobError
-from rksp.service.pools import ReplanPool
+from rksp.service.pools import ReplanPool, stop_pool, worker_pool
 from rksp.service.replan_jobs import HANDOFF_BYTES, ReplanReply, _handed_off
 from rksp.service.settings import Settings
 from rksp.service.store import open_store
@@ -75,3 +76,28 @@ def test_a_re_plan_through_the_pool_arrives_whole_and_leaves_no_file(
     finally:
         pool.close()
     assert not pool.handoff.exists()
+
+
+@pytest.mark.skipif(not hasattr(os, "SCHED_IDLE"), reason="SCHED_IDLE is Linux's policy")
+def test_planning_workers_run_idle_and_nicer_and_re_planners_do_not(tmp_path: Path) -> None:
+    settings = Settings.from_env({"RKSP_DATA_DIR": str(tmp_path)})
+    planning = worker_pool(settings, 1, nice=3, idle=True)
+    plain = worker_pool(settings, 1)
+    try:
+        assert planning.submit(os.sched_getscheduler, 0).result(60) == os.SCHED_IDLE
+        assert planning.submit(os.nice, 0).result(60) == os.nice(0) + 3
+        assert plain.submit(os.sched_getscheduler, 0).result(60) == os.sched_getscheduler(0)
+    finally:
+        stop_pool(planning)
+        stop_pool(plain)
+
+
+def test_a_refused_idle_policy_is_said_and_the_niceness_stays(
+        monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture) -> None:
+    def refuse(pid: int, policy: int, param: object) -> None:
+        raise PermissionError("operation not permitted")
+
+    monkeypatch.setattr(os, "sched_setscheduler", refuse)
+    with caplog.at_level("WARNING", logger="rksp.service.jobs"):
+        assert jobs.idle_policy() is False
+    assert "SCHED_IDLE refused" in caplog.text

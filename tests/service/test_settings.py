@@ -27,9 +27,11 @@ def test_every_variable_is_read() -> None:
         "RKSP_API_KEYS": " a, b ,", "RKSP_WORKERS": "3", "RKSP_QUEUE_LIMIT": "5",
         "RKSP_MAX_BUDGET_S": "60", "RKSP_MAX_BODY_BYTES": "5000", "RKSP_SESSION_TTL_S": "30",
         "RKSP_REPLAN_BUDGET_S": "1.5", "RKSP_WARM_NODE_COUNTS": "32, 64",
-        "RKSP_REPLAN_WORKERS": "4", "RKSP_PLANNING_NICE": "0"})
+        "RKSP_REPLAN_WORKERS": "4", "RKSP_PLANNING_NICE": "0", "RKSP_PLANNING_IDLE": "No"})
     assert settings == Settings(Path("/srv/rksp"), "redis://h:6379/2", frozenset({"a", "b"}),
-                                3, 4, 0, 5, 60.0, 5000, 30.0, 1.5, (32, 64))
+                                3, 4, 0, False, 5, 60.0, 5000, 30.0, 1.5, (32, 64))
+    assert Settings.from_env({"RKSP_PLANNING_IDLE": "1"}).planning_idle
+    assert Settings.from_env({}).planning_idle
     assert Settings.from_env({"RKSP_WARM_NODE_COUNTS": "none"}).warm_node_counts == ()
 
 
@@ -38,6 +40,7 @@ def test_every_variable_is_read() -> None:
     ("RKSP_WORKERS", "0", "must be in [1, 64]"),
     ("RKSP_REPLAN_WORKERS", "0", "must be in [1, 64]"),
     ("RKSP_PLANNING_NICE", "20", "must be in [0, 19]"),
+    ("RKSP_PLANNING_IDLE", "maybe", "must be one of 1/true/yes/on/0/false/no/off"),
     ("RKSP_MAX_BUDGET_S", "inf", "positive finite"),
     ("RKSP_REPLAN_BUDGET_S", "-1", "positive finite"),
     ("RKSP_WARM_NODE_COUNTS", "64,x", "comma-separated integers"),
