@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
+import pytest
 
 from rksp.planner.core.scenario import parse_obstacle
 from rksp.planner.core.validity import GROWTH, MovingObstacle
@@ -77,3 +80,23 @@ def test_open_water_has_only_unused_slots_that_always_hold() -> None:
     empty = interval_half_spaces(_nodes(), [], CLEARANCE, 3, 60.0)
     assert all(np.array_equal(a, b) for a, b in zip(empty, HalfSpaces.open_water(10, 6),
                                                     strict=True))
+
+
+def test_obstacles_out_of_reach_are_left_out_and_the_half_spaces_stay_the_same(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """The bounding-sphere filter keeps every obstacle a node's half-space can come from:
+    the half-spaces are those of all obstacles, on a map of 2,000 of the three shapes."""
+    import rksp.planner.npo.corridor as corridor
+    from tests.planner.core.test_primitive_distance import _map as random_map
+    rng = np.random.default_rng(4)
+    obstacles = [dataclasses.replace(ob, center=ob.center * 8.0) for ob in random_map(2000, 4)]
+    nodes = np.cumsum(rng.normal(0.0, 6.0, (120, 3)), axis=0)
+    filtered = corridor.half_spaces(nodes, obstacles, CLEARANCE, 3, 40.0)
+    kept = corridor.within_reach(nodes, obstacles, 40.0)
+    assert 0 < len(kept) < len(obstacles) // 4
+    monkeypatch.setattr(corridor, "within_reach",
+                        lambda points, obs, reach, shifts=None: np.arange(len(obs)))
+    everything = corridor.half_spaces(nodes, obstacles, CLEARANCE, 3, 40.0)
+    for got, want in zip(filtered, everything, strict=True):
+        assert np.array_equal(got, want)
+    assert (filtered[2] >= 0).sum() > 50                 # nodes near obstacles were asked
