@@ -98,13 +98,16 @@ class _Shapes:
     @classmethod
     def of(cls, obstacles: Sequence[Obstacle]) -> _Shapes:
         kinds = {"sphere": 0, "box": 1, "cylinder": 2}
-        half = [0.5 * np.asarray(o.size, float) if o.type == "box"
-                else np.array([0.0, 0.0, 0.5 * o.height]) for o in obstacles]
+        kind = np.array([kinds[o.type] for o in obstacles], dtype=int)
+        half = np.zeros((len(obstacles), 3))
+        half[:, 2] = 0.5 * np.array([o.height for o in obstacles], dtype=float)
+        boxes = np.nonzero(kind == 1)[0]
+        if len(boxes):
+            half[boxes] = 0.5 * np.array([obstacles[i].size for i in boxes], dtype=float)
         yaw = np.array([o.yaw for o in obstacles], dtype=float)
-        return cls(np.array([kinds[o.type] for o in obstacles], dtype=int),
-                   np.array([o.center for o in obstacles], dtype=float).reshape(-1, 3),
-                   np.array([o.radius for o in obstacles], dtype=float),
-                   np.array(half, dtype=float).reshape(-1, 3), np.cos(yaw), np.sin(yaw))
+        return cls(kind, np.array([o.center for o in obstacles], dtype=float).reshape(-1, 3),
+                   np.array([o.radius for o in obstacles], dtype=float), half,
+                   np.cos(yaw), np.sin(yaw))
 
     def bounding_half(self) -> np.ndarray:
         """Half sizes (M, 3) m of the axis-aligned boxes around the obstacles."""
@@ -117,17 +120,28 @@ class _Shapes:
 
     def gap(self, owner: np.ndarray, points: np.ndarray) -> np.ndarray:
         """Per pair, the distance (m) of ``points[i]`` outside obstacle ``owner[i]`` (0 on
-        or inside it)."""
-        d = points - self.centre[owner]
-        kind, r, half = self.kind[owner], self.radius[owner], self.half[owner]
+        or inside it); each pair by its own shape's formula only."""
+        out = np.empty(len(owner))
+        kind = self.kind[owner]
+        for shape, distance in enumerate((self._sphere_gap, self._box_gap,
+                                          self._cylinder_gap)):
+            rows = np.nonzero(kind == shape)[0]
+            if len(rows):
+                out[rows] = distance(owner[rows], points[rows] - self.centre[owner[rows]])
+        return out
+
+    def _sphere_gap(self, owner: np.ndarray, d: np.ndarray) -> np.ndarray:
+        return np.maximum(np.sqrt((d * d).sum(axis=1)) - self.radius[owner], 0.0)
+
+    def _box_gap(self, owner: np.ndarray, d: np.ndarray) -> np.ndarray:
         c, s = self.cos[owner], self.sin[owner]
         local = np.column_stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1], d[:, 2]])
-        excess = np.maximum(np.abs(local) - half, 0.0)
-        box = np.sqrt((excess * excess).sum(axis=1))
-        radial = np.maximum(np.hypot(d[:, 0], d[:, 1]) - r, 0.0)
-        cylinder = np.hypot(radial, np.maximum(np.abs(d[:, 2]) - half[:, 2], 0.0))
-        sphere = np.maximum(np.sqrt((d * d).sum(axis=1)) - r, 0.0)
-        return np.where(kind == 0, sphere, np.where(kind == 1, box, cylinder))
+        excess = np.maximum(np.abs(local) - self.half[owner], 0.0)
+        return np.sqrt((excess * excess).sum(axis=1))
+
+    def _cylinder_gap(self, owner: np.ndarray, d: np.ndarray) -> np.ndarray:
+        radial = np.maximum(np.hypot(d[:, 0], d[:, 1]) - self.radius[owner], 0.0)
+        return np.hypot(radial, np.maximum(np.abs(d[:, 2]) - self.half[owner, 2], 0.0))
 
 
 def _pairs(lo: np.ndarray, dims: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
