@@ -103,7 +103,7 @@ class _Shapes:
         half[:, 2] = 0.5 * np.array([o.height for o in obstacles], dtype=float)
         boxes = np.nonzero(kind == 1)[0]
         if len(boxes):
-            half[boxes] = 0.5 * np.array([obstacles[i].size for i in boxes], dtype=float)
+            half[boxes] = 0.5 * np.array([obstacles[int(i)].size for i in boxes], dtype=float)
         yaw = np.array([o.yaw for o in obstacles], dtype=float)
         return cls(kind, np.array([o.center for o in obstacles], dtype=float).reshape(-1, 3),
                    np.array([o.radius for o in obstacles], dtype=float), half,
