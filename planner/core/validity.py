@@ -64,9 +64,9 @@ def collision_object(obstacle: Obstacle, t: float = 0.0) -> fcl.CollisionObject:
                                fcl.Transform(centre))
 
 
-def _chord_capsules(starts: np.ndarray, ends: np.ndarray,
-                    radii: np.ndarray) -> list[fcl.CollisionObject]:
-    """FCL capsules from ``starts[i]`` to ``ends[i]`` with radius ``radii[i]``.
+def _chord_frames(starts: np.ndarray, ends: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Lengths (m) and rotations (quaternions w, x, y, z) of the chords from
+    ``starts[i]`` to ``ends[i]``, for FCL capsules along them.
 
     An FCL capsule's axis is its local z; the quaternion ``(1 + z.u, z x u)``
     (normalised) turns z onto the chord direction ``u``.
@@ -78,10 +78,7 @@ def _chord_capsules(starts: np.ndarray, ends: np.ndarray,
     flipped = quaternion[:, 0] < 1e-9
     quaternion[flipped] = [0.0, 1.0, 0.0, 0.0]
     quaternion /= np.linalg.norm(quaternion, axis=1)[:, None]
-    centres = 0.5 * (starts + ends)
-    return [fcl.CollisionObject(fcl.Capsule(max(float(r), 1e-9), float(h)),
-                                fcl.Transform(q, c))
-            for r, h, q, c in zip(radii, length, quaternion, centres, strict=True)]
+    return length, quaternion
 
 
 class ValidityChecker:
@@ -195,9 +192,9 @@ class ValidityChecker:
         coarse = _checkpoints(checked, COARSE_CHORD)
         if len(coarse) >= FEW_POINTS and len(self._objects) <= VECTOR_LIMIT:
             return self._lipschitz_prefix(checked, coarse)
-        for (a, b), capsule in zip(itertools.pairwise(coarse), self._capsules(checked, coarse),
-                                   strict=True):
-            if not self._touches(capsule):
+        pieces = _Chords.of(checked, coarse, self._radius)
+        for k, (a, b) in enumerate(itertools.pairwise(coarse)):
+            if not self._touches(pieces.capsule(k)):
                 continue
             fine = a + _checkpoints(checked[a:b + 1], CHORD)
             hit = self._first_touch(checked, fine)
@@ -224,16 +221,40 @@ class ValidityChecker:
                 return hit + 1
         return len(positions)
 
-    def _capsules(self, positions: np.ndarray, marks: np.ndarray) -> list[fcl.CollisionObject]:
-        deviation = _chord_deviation(positions, marks)
-        return _chord_capsules(positions[marks[:-1]], positions[marks[1:]],
-                               self._radius + deviation)
-
     def _first_touch(self, positions: np.ndarray, marks: np.ndarray) -> int | None:
-        for start, capsule in zip(marks[:-1], self._capsules(positions, marks), strict=True):
-            if self._touches(capsule):
-                return int(start)
+        pieces = _Chords.of(positions, marks, self._radius)
+        for k in range(len(marks) - 1):
+            if self._touches(pieces.capsule(k)):
+                return int(marks[k])
         return None
+
+
+@dataclass(frozen=True)
+class _Chords:
+    """The swept capsules of a path's pieces between marks, as arrays (centre, rotation,
+    length, radius: :func:`_chord_frames`), each FCL object made only when
+    it is asked for: a check stops at the first piece that touches an obstacle, and on
+    a large map making every piece's object first was a fifth of an edge's check."""
+
+    centres: np.ndarray
+    quaternions: np.ndarray
+    lengths: np.ndarray
+    radii: np.ndarray
+
+    @classmethod
+    def of(cls, positions: np.ndarray, marks: np.ndarray, radius: float) -> _Chords:
+        """The pieces of ``positions`` between consecutive ``marks``, each a capsule of
+        ``radius`` plus its samples' deviation from the chord (m)."""
+        starts, ends = positions[marks[:-1]], positions[marks[1:]]
+        lengths, quaternions = _chord_frames(starts, ends)
+        return cls(0.5 * (starts + ends), quaternions, lengths,
+                   radius + _chord_deviation(positions, marks))
+
+    def capsule(self, k: int) -> fcl.CollisionObject:
+        """The FCL capsule of piece ``k``."""
+        return fcl.CollisionObject(fcl.Capsule(max(float(self.radii[k]), 1e-9),
+                                               float(self.lengths[k])),
+                                   fcl.Transform(self.quaternions[k], self.centres[k]))
 
 
 def _checkpoints(positions: np.ndarray, chord: float) -> np.ndarray:
@@ -242,22 +263,24 @@ def _checkpoints(positions: np.ndarray, chord: float) -> np.ndarray:
     steps = np.linalg.norm(np.diff(positions, axis=0), axis=1)
     arc = np.concatenate([[0.0], np.cumsum(steps)])
     cuts = np.searchsorted(arc, np.arange(chord, arc[-1], chord), side="right") - 1
-    return np.unique(np.concatenate([[0], cuts, [len(positions) - 1]]))
+    marks = np.concatenate([[0], cuts, [len(positions) - 1]])   # sorted already
+    return marks[np.concatenate([[True], marks[1:] != marks[:-1]])]
 
 
 def _chord_deviation(positions: np.ndarray, marks: np.ndarray) -> np.ndarray:
     """Largest distance (m) of the samples between consecutive marks from their chord,
-    plus the sagitta bound of the arc between two samples."""
-    index = np.arange(marks[0], marks[-1] + 1)
-    segment = np.clip(np.searchsorted(marks, index, side="right") - 1, 0, len(marks) - 2)
+    plus the sagitta bound of the arc between two samples (a mark's own sample counts
+    with the piece it starts, the last one with the last piece)."""
+    first = int(marks[0])
+    points = positions[first:int(marks[-1]) + 1]
+    segment = np.append(np.repeat(np.arange(len(marks) - 1), np.diff(marks)), len(marks) - 2)
     a, b = positions[marks[segment]], positions[marks[segment + 1]]
     chord = b - a
     length2 = np.maximum((chord * chord).sum(axis=1), 1e-18)
-    along = np.clip(((positions[index] - a) * chord).sum(axis=1) / length2, 0.0, 1.0)
-    distance = np.linalg.norm(positions[index] - a - along[:, None] * chord, axis=1)
-    out = np.zeros(len(marks) - 1)
-    np.maximum.at(out, segment, distance)
-    step = float(np.linalg.norm(np.diff(positions[index], axis=0), axis=1).max())
+    along = np.clip(((points - a) * chord).sum(axis=1) / length2, 0.0, 1.0)
+    distance = np.linalg.norm(points - a - along[:, None] * chord, axis=1)
+    out = np.maximum.reduceat(distance, marks[:-1] - first)
+    step = float(np.linalg.norm(np.diff(points, axis=0), axis=1).max())
     return out + step**2 / (8.0 * MIN_TURN_RADIUS)
 
 
