@@ -168,7 +168,7 @@ class ValidityChecker:
         if not self._objects:
             return False
         data = fcl.CollisionData()
-        self._manager.collide(probe, data, fcl.defaultCollisionCallback)
+        self._manager.collide(probe, data, _first_hit)
         return bool(data.result.is_collision)
 
     def valid_prefix(self, positions: np.ndarray) -> int:
@@ -255,6 +255,15 @@ class _Chords:
         return fcl.CollisionObject(fcl.Capsule(max(float(self.radii[k]), 1e-9),
                                                float(self.lengths[k])),
                                    fcl.Transform(self.quaternions[k], self.centres[k]))
+
+
+def _first_hit(o1: fcl.CollisionObject, o2: fcl.CollisionObject, data: fcl.CollisionData
+               ) -> bool:
+    """A broad-phase callback that stops at the first pair in contact."""
+    if not data.done:
+        fcl.collide(o1, o2, data.request, data.result)
+        data.done = data.result.is_collision
+    return bool(data.done)
 
 
 def _checkpoints(positions: np.ndarray, chord: float) -> np.ndarray:
