@@ -38,14 +38,17 @@ def free_port() -> int:
 class ServerProcess:
     """A ``rksp serve`` child on 127.0.0.1 with data directory ``data_dir`` and the
     ``RKSP_*`` settings ``env`` (default one planning worker, one re-planning process,
-    no warm whole-plan solvers)."""
+    no warm whole-plan solvers, and the planning worker at its niceness only, not under
+    ``SCHED_IDLE``: the tests' servers share the cores with the other test process,
+    whose work would otherwise leave their plans no core until their budgets ran out;
+    the service bench asks for the policy as the server's default has it)."""
 
     def __init__(self, data_dir: Path, env: Mapping[str, str] | None = None,
                  ready_timeout_s: float = 180.0) -> None:
         self.data_dir = Path(data_dir)
         # no warm whole-plan solvers unless asked: the tests start many servers
         self.env = {"RKSP_WORKERS": "1", "RKSP_REPLAN_WORKERS": "1",
-                    "RKSP_WARM_NODE_COUNTS": "none", **(env or {})}
+                    "RKSP_WARM_NODE_COUNTS": "none", "RKSP_PLANNING_IDLE": "0", **(env or {})}
         self.ready_timeout_s = ready_timeout_s
         self.port = free_port()
         self.url = f"http://127.0.0.1:{self.port}"
