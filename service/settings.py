@@ -30,8 +30,8 @@ the planners keep them all busy; and, with ``RKSP_PLANNING_IDLE`` (the default,
 on Linux), under the ``SCHED_IDLE`` scheduling policy: a core only when no other
 process wants it.  At niceness 10 alone the refinements that follow each round
 of re-plans still took about a tenth of a core from the re-plans: the 4-vehicle
-/replan p95 of ``bench.service --replan-only`` was 95-123 ms in four runs; idle,
-76-94 ms in six (with no refinements at all: 81 and 93 ms).  A plan runs as fast
+/replan p95 of ``bench.service --replan-only`` was 95-123 ms in three runs; idle,
+76-94 ms in seven (with no refinements at all: 81 and 93 ms).  A plan runs as fast
 as before wherever the machine has a core to spare, and waits where it has not: on
 a machine shared with other busy processes, set ``RKSP_PLANNING_IDLE=0``, or the
 plans' budgets may pass while they wait (the tests' servers do so).
