@@ -33,18 +33,13 @@ from dataclasses import dataclass
 import fcl
 import numpy as np
 
+from rksp.planner.core.chords import CHORD, COARSE_CHORD, MIN_TURN_RADIUS, Chords, checkpoints
 from rksp.planner.core.primitive_distance import VECTOR_LIMIT, PrimitiveDistance
 from rksp.planner.core.scenario import Obstacle
 
 #: fewer points than this are asked of FCL one by one even on a small map (the array
 #: operations' fixed cost is about that of 8 FCL queries)
 FEW_POINTS = 8
-#: chord of the fine swept-path check (m)
-CHORD = 0.8
-#: chord of the coarse first pass (m)
-COARSE_CHORD = 6.0
-#: radius (m) bounding the curvature between two consecutive samples (0.1 s apart)
-MIN_TURN_RADIUS = 2.0
 
 
 def _rotation_z(yaw: float) -> np.ndarray:
@@ -62,23 +57,6 @@ def collision_object(obstacle: Obstacle, t: float = 0.0) -> fcl.CollisionObject:
         return fcl.CollisionObject(fcl.Sphere(obstacle.radius), fcl.Transform(centre))
     return fcl.CollisionObject(fcl.Cylinder(obstacle.radius, obstacle.height),
                                fcl.Transform(centre))
-
-
-def _chord_frames(starts: np.ndarray, ends: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Lengths (m) and rotations (quaternions w, x, y, z) of the chords from
-    ``starts[i]`` to ``ends[i]``, for FCL capsules along them.
-
-    An FCL capsule's axis is its local z; the quaternion ``(1 + z.u, z x u)``
-    (normalised) turns z onto the chord direction ``u``.
-    """
-    axis = ends - starts
-    length = np.maximum(np.linalg.norm(axis, axis=1), 1e-9)
-    u = axis / length[:, None]
-    quaternion = np.column_stack([1.0 + u[:, 2], -u[:, 1], u[:, 0], np.zeros(len(u))])
-    flipped = quaternion[:, 0] < 1e-9
-    quaternion[flipped] = [0.0, 1.0, 0.0, 0.0]
-    quaternion /= np.linalg.norm(quaternion, axis=1)[:, None]
-    return length, quaternion
 
 
 class ValidityChecker:
@@ -189,14 +167,14 @@ class ValidityChecker:
         if not self._touches(fcl.CollisionObject(fcl.Box(*(high - low)),
                                                  fcl.Transform(0.5 * (low + high)))):
             return limit
-        coarse = _checkpoints(checked, COARSE_CHORD)
+        coarse = checkpoints(checked, COARSE_CHORD)
         if len(coarse) >= FEW_POINTS and len(self._objects) <= VECTOR_LIMIT:
             return self._lipschitz_prefix(checked, coarse)
-        pieces = _Chords.of(checked, coarse, self._radius)
+        pieces = Chords.of(checked, coarse, self._radius)
         for k, (a, b) in enumerate(itertools.pairwise(coarse)):
             if not self._touches(pieces.capsule(k)):
                 continue
-            fine = a + _checkpoints(checked[a:b + 1], CHORD)
+            fine = a + checkpoints(checked[a:b + 1], CHORD)
             hit = self._first_touch(checked, fine)
             if hit is not None:
                 return hit + 1
@@ -216,45 +194,17 @@ class ValidityChecker:
         clear = 0.5 * (d[:-1] + d[1:] - np.diff(arc)) - sagitta > self.clearance
         for k in np.nonzero(~clear)[0]:
             a, b = int(marks[k]), int(marks[k + 1])
-            hit = self._first_touch(positions, a + _checkpoints(positions[a:b + 1], CHORD))
+            hit = self._first_touch(positions, a + checkpoints(positions[a:b + 1], CHORD))
             if hit is not None:
                 return hit + 1
         return len(positions)
 
     def _first_touch(self, positions: np.ndarray, marks: np.ndarray) -> int | None:
-        pieces = _Chords.of(positions, marks, self._radius)
+        pieces = Chords.of(positions, marks, self._radius)
         for k in range(len(marks) - 1):
             if self._touches(pieces.capsule(k)):
                 return int(marks[k])
         return None
-
-
-@dataclass(frozen=True)
-class _Chords:
-    """The swept capsules of a path's pieces between marks, as arrays (centre, rotation,
-    length, radius: :func:`_chord_frames`), each FCL object made only when
-    it is asked for: a check stops at the first piece that touches an obstacle, and on
-    a large map making every piece's object first was a fifth of an edge's check."""
-
-    centres: np.ndarray
-    quaternions: np.ndarray
-    lengths: np.ndarray
-    radii: np.ndarray
-
-    @classmethod
-    def of(cls, positions: np.ndarray, marks: np.ndarray, radius: float) -> _Chords:
-        """The pieces of ``positions`` between consecutive ``marks``, each a capsule of
-        ``radius`` plus its samples' deviation from the chord (m)."""
-        starts, ends = positions[marks[:-1]], positions[marks[1:]]
-        lengths, quaternions = _chord_frames(starts, ends)
-        return cls(0.5 * (starts + ends), quaternions, lengths,
-                   radius + _chord_deviation(positions, marks))
-
-    def capsule(self, k: int) -> fcl.CollisionObject:
-        """The FCL capsule of piece ``k``."""
-        return fcl.CollisionObject(fcl.Capsule(max(float(self.radii[k]), 1e-9),
-                                               float(self.lengths[k])),
-                                   fcl.Transform(self.quaternions[k], self.centres[k]))
 
 
 def _first_hit(o1: fcl.CollisionObject, o2: fcl.CollisionObject, data: fcl.CollisionData
@@ -264,33 +214,6 @@ def _first_hit(o1: fcl.CollisionObject, o2: fcl.CollisionObject, data: fcl.Colli
         fcl.collide(o1, o2, data.request, data.result)
         data.done = data.result.is_collision
     return bool(data.done)
-
-
-def _checkpoints(positions: np.ndarray, chord: float) -> np.ndarray:
-    """Indices along a path splitting it into pieces of about ``chord`` metres of arc
-    (always the first and last index)."""
-    steps = np.linalg.norm(np.diff(positions, axis=0), axis=1)
-    arc = np.concatenate([[0.0], np.cumsum(steps)])
-    cuts = np.searchsorted(arc, np.arange(chord, arc[-1], chord), side="right") - 1
-    marks = np.concatenate([[0], cuts, [len(positions) - 1]])   # sorted already
-    return marks[np.concatenate([[True], marks[1:] != marks[:-1]])]
-
-
-def _chord_deviation(positions: np.ndarray, marks: np.ndarray) -> np.ndarray:
-    """Largest distance (m) of the samples between consecutive marks from their chord,
-    plus the sagitta bound of the arc between two samples (a mark's own sample counts
-    with the piece it starts, the last one with the last piece)."""
-    first = int(marks[0])
-    points = positions[first:int(marks[-1]) + 1]
-    segment = np.append(np.repeat(np.arange(len(marks) - 1), np.diff(marks)), len(marks) - 2)
-    a, b = positions[marks[segment]], positions[marks[segment + 1]]
-    chord = b - a
-    length2 = np.maximum((chord * chord).sum(axis=1), 1e-18)
-    along = np.clip(((points - a) * chord).sum(axis=1) / length2, 0.0, 1.0)
-    distance = np.linalg.norm(points - a - along[:, None] * chord, axis=1)
-    out = np.maximum.reduceat(distance, marks[:-1] - first)
-    step = float(np.linalg.norm(np.diff(points, axis=0), axis=1).max())
-    return out + step**2 / (8.0 * MIN_TURN_RADIUS)
 
 
 #: uncertainty growth of a predicted obstacle (m per s of prediction)
