@@ -110,13 +110,19 @@ def build_report(results: Results, out: Path) -> str:
     lines += ["## Results", "", MAIN_HEADER]
     lines += [_row(table[(n, p)]) for n in names for p in [*planners, MISSION] if (n, p) in table]
     lines += ["", "## rksp / best peer", "",
-              "| scenario | RKP time / fastest peer | fastest peer | RKP+NPO length /"
-              " shortest peer | shortest peer |", "|---|---|---|---|---|"]
+              "| scenario | RKP time / fastest peer | fastest peer | RKP time / SST |"
+              " RKP time / RRT | RKP+NPO length / shortest peer | shortest peer |",
+              "|---|---|---|---|---|---|---|"]
+    peers = [p for p in planners if p in PEERS]
     for n in names:
-        v = versus(table, n, [p for p in planners if p in PEERS])
+        v = versus(table, n, peers)
+        sst, rrt = (versus(table, n, [p for p in peers if p.split("/")[0] == name])
+                    for name in ("SST", "RRT"))
         lines.append(f"| {n} | {_f(v.time_ratio, 3)} | {v.time_peer or '-'}"
+                     f" | {_f(sst.time_ratio, 3)} | {_f(rrt.time_ratio, 3)}"
                      f" | {_f(v.length_ratio, 3)} | {v.length_peer or '-'} |")
-    lines += ["", "(peers count when at least half their runs are verified)", "",
+    lines += ["", "(peers count when at least half their runs are verified; SST and RRT: the"
+              " faster of each one's two models, '-' where neither counts)", "",
               "## Table 2 of the seed paper, reproduced", "",
               markdown(table2({n: catalogue.problem(n).scenario for n in names}, runs)),
               "Our layouts are reconstructions of the paper's scenarios (the obstacle counts"
