@@ -2,12 +2,17 @@
 
 Only verified runs (solved, and the judged trajectory passed the flyability check) give
 times, lengths and durations; the success rate counts them over all runs.  Medians and
-90th percentiles are over the verified runs.  Ratios are to the scenario's reference:
-length / reference length, duration / (reference length / planning speed).
+90th percentiles are over the verified runs, except the time to the first path that
+compares planners (``time_to_first_s``, :func:`versus`): its median is over all runs,
+a run without a verified path counting as never finding one (as OMPL's benchmarks count
+an unsolved run at the time limit), so a planner that fails often is not judged by its
+lucky runs alone.  Ratios are to the scenario's reference: length / reference length,
+duration / (reference length / planning speed).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 
@@ -37,6 +42,9 @@ class Cell:
     duration_ratio: float | None
     refinements: dict[str, int]
     replanned_median: float | None
+    #: s, the median time to the first verified path over all runs (an unverified run
+    #: never finds one); None when fewer than half the runs found one
+    time_to_first_s: float | None = None
 
     @property
     def success_rate(self) -> float:
@@ -47,6 +55,13 @@ class Cell:
 def _median(values: Iterable[float | int | None]) -> float | None:
     kept = [float(v) for v in values if v is not None]
     return float(np.median(kept)) if kept else None
+
+
+def _median_time_to_first(records: list[Record]) -> float | None:
+    times = [float(r.time_first_s) if r.verified and r.time_first_s is not None
+             else math.inf for r in records]
+    middle = float(np.median(times)) if times else math.inf
+    return middle if math.isfinite(middle) else None
 
 
 def _p90(values: Iterable[float | None]) -> float | None:
@@ -71,7 +86,8 @@ def cell(records: list[Record], reference: dict[str, float | None] | None) -> Ce
                 length, duration, _median(r.vertices for r in ok),
                 None if length is None or not ref_length else length / ref_length,
                 None if duration is None or not ref_duration else duration / ref_duration,
-                refinements, _median(r.replanned_local_paths for r in records))
+                refinements, _median(r.replanned_local_paths for r in records),
+                _median_time_to_first(records))
 
 
 def cells(records: list[Record], references: dict[str, dict[str, float | None]]
@@ -86,8 +102,9 @@ def cells(records: list[Record], references: dict[str, dict[str, float | None]]
 @dataclass(frozen=True)
 class Versus:
     """rksp against the best peer on one scenario: time to the first path (RKP's median
-    over the fastest peer's median) and path length (RKP+NPO's median over the shortest
-    peer's median); peers count only when at least half their runs are verified."""
+    over the fastest peer's, both over all runs: ``Cell.time_to_first_s``) and path length
+    (RKP+NPO's median over the shortest peer's median); peers count only when at least
+    half their runs are verified."""
 
     scenario: str
     time_peer: str | None
@@ -102,12 +119,13 @@ def versus(table: dict[tuple[str, str], Cell], scenario: str,
     able = [table[(scenario, p)] for p in peers
             if (scenario, p) in table and table[(scenario, p)].success_rate >= 0.5]
     rkp, npo = table.get((scenario, "RKP")), table.get((scenario, "RKP+NPO"))
-    fastest = min((c for c in able if c.time_median_s), key=lambda c: c.time_median_s or 0.0,
-                  default=None)
+    fastest = min((c for c in able if c.time_to_first_s), default=None,
+                  key=lambda c: c.time_to_first_s or 0.0)
     shortest = min((c for c in able if c.length_median_m),
                    key=lambda c: c.length_median_m or 0.0, default=None)
-    time_ratio = (rkp.time_median_s / fastest.time_median_s
-                  if rkp and rkp.time_median_s and fastest and fastest.time_median_s else None)
+    time_ratio = (rkp.time_to_first_s / fastest.time_to_first_s
+                  if rkp and rkp.time_to_first_s and fastest and fastest.time_to_first_s
+                  else None)
     length_ratio = (npo.length_median_m / shortest.length_median_m
                     if npo and npo.length_median_m and shortest and shortest.length_median_m
                     else None)

@@ -45,6 +45,22 @@ def test_versus_picks_the_fastest_and_the_shortest_able_peer() -> None:
     assert (v.length_peer, v.length_ratio) == ("RRT/kinematic", pytest.approx(0.9))
 
 
+def test_time_to_first_counts_a_run_without_a_path_as_never_finding_one() -> None:
+    # 3 of 5 runs verified: over all runs the median is the third fastest (0.74 s), not
+    # the median of the three that found a path (0.3 s); RKP found one in every run
+    peer = [_run("RRT/kinematic", 0, time=0.3), _run("RRT/kinematic", 1, time=0.2),
+            _run("RRT/kinematic", 2, time=0.74), _run("RRT/kinematic", 3, verified=False),
+            _run("RRT/kinematic", 4, verified=False)]
+    rkp = [_run("RKP", k, time=0.37) for k in range(5)]
+    table = cells([*peer, *rkp], {})
+    assert table[("maze-like", "RRT/kinematic")].time_median_s == pytest.approx(0.3)
+    assert table[("maze-like", "RRT/kinematic")].time_to_first_s == pytest.approx(0.74)
+    v = versus(table, "maze-like", ["RRT/kinematic"])
+    assert (v.time_peer, v.time_ratio) == ("RRT/kinematic", pytest.approx(0.5))
+    # 2 of 4: the middle pair holds a run that never found one, so no median
+    assert cells(peer[1:], {})[("maze-like", "RRT/kinematic")].time_to_first_s is None
+
+
 def test_table2_puts_our_figures_beside_the_papers() -> None:
     names = ["maze-like", "unknown-static"]
     runs = [_run("RKP", 0, vertices=1500, length=3000.0, waypoints=70),
