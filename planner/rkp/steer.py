@@ -4,7 +4,11 @@ The autopilot is commanded towards ``q_rand``: heading = bearing to the
 sample, limited to +-30 deg from the current heading (Table 1); depth =
 the sample's depth, kept ``depth_margin`` inside the bounds; speed = the
 cruise speed.  The rollout stops once the vehicle is ``step`` metres
-(Euclidean, from the vertex) away.  Every state of the edge is simulated,
+(Euclidean, from the vertex) away, or is cut ``backoff`` seconds before it
+would pass the pitch limit or the Euler pitch or yaw rate limits (by the
+flyability check's tolerance): from the problem's start no edge comes near
+them, but a local tree of LRK grown from a hard turn (a fallback) used to
+give edges that the flyability check then rejected.  Every state of the edge is simulated,
 so the edge is flyable by construction.  A goal may also require a heading
 (within a tolerance), and edges may be checked against moving obstacles in
 space-time (the vertex's absolute time plus the edge's own), as LRK's local
@@ -21,8 +25,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from rksp.dynamics.autopilot import limit_heading_command
+from rksp.dynamics.model import euler_rates
 from rksp.dynamics.simulator import ClosedLoopSimulator
-from rksp.dynamics.state import PSI, THETA
+from rksp.dynamics.state import PHI, PSI, THETA, Q, R
+from rksp.planner.core.flyability import FlyabilityLimits
 from rksp.planner.core.problem import Goal
 from rksp.planner.rkp.motion import MotionValidator
 from rksp.planner.rkp.tree import Edge
@@ -60,8 +66,23 @@ class Steer:
         self.n_steps = math.ceil(1.1 * step / (self.speed * sim.dt))
         self.backoff_steps = round(backoff / sim.dt)
         self.min_fraction = min_fraction
+        self.limits = FlyabilityLimits.of(sim.params)
         low, high = checker.bounds_min[2] + depth_margin, checker.bounds_max[2] - depth_margin
         self.depth_range = (low, max(low, high))
+
+    def _first_beyond_limits(self, states: np.ndarray) -> int | None:
+        """The first of ``states`` (N, 12) beyond the pitch limit, or beyond the Euler
+        pitch or yaw rate limit by more than the flyability check's tolerance (None when
+        none is)."""
+        limits = self.limits
+        theta_rate, psi_rate = euler_rates(states[:, PHI], states[:, THETA], states[:, Q],
+                                           states[:, R])
+        allowed = 1.0 + limits.rate_tolerance
+        beyond = ((np.abs(states[:, THETA]) > self.sim.params.pitch_cmd_max)
+                  | (np.abs(theta_rate) > allowed * limits.pitch_rate_max_rad_s)
+                  | (np.abs(psi_rate) > allowed * limits.yaw_rate_max_rad_s))
+        first = np.flatnonzero(beyond)
+        return int(first[0]) if len(first) else None
 
     def reference(self, closed_loop: np.ndarray, target: np.ndarray) -> np.ndarray:
         """Autopilot reference ``[psi_cmd, z_cmd, u_cmd]`` from a state towards ``target``."""
@@ -80,10 +101,9 @@ class Steer:
         travelled = np.linalg.norm(positions - positions[0], axis=1)
         beyond = np.nonzero(travelled >= self.step)[0]
         end = int(beyond[0]) if len(beyond) else self.n_steps
-        steep = np.nonzero(np.abs(roll.states[:end + 1, THETA])
-                           > self.sim.params.pitch_cmd_max)[0]
-        if len(steep):
-            end = int(steep[0]) - 1 - self.backoff_steps
+        steep = self._first_beyond_limits(roll.states[:end + 1])
+        if steep is not None:
+            end = steep - 1 - self.backoff_steps
         if end >= 1 and (valid := self.motion.static_prefix(positions[:end + 1])) < end + 1:
             end = valid - 1 - self.backoff_steps
         if end >= 1:

@@ -9,9 +9,11 @@ import numpy as np
 import pytest
 
 from rksp.dynamics.simulator import ClosedLoopSimulator
-from rksp.dynamics.state import PSI, THETA
+from rksp.dynamics.state import PSI, THETA, R
+from rksp.planner.core.flyability import motion_failures
 from rksp.planner.core.problem import Goal
 from rksp.planner.core.scenario import Obstacle
+from rksp.planner.core.trajectory import Trajectory
 from rksp.planner.core.validity import MovingObstacle, ValidityChecker, space_time_gaps
 from rksp.planner.rkp.motion import MotionValidator
 from rksp.planner.rkp.steer import Steer
@@ -109,3 +111,27 @@ def test_steep_dive_is_cut_before_the_pitch_limit(sim: ClosedLoopSimulator) -> N
     grown = steer(start_state(sim), np.array([140.0, 100.0, 58.0]))
     assert grown.edge is not None
     assert np.abs(grown.edge.states[:, THETA]).max() <= sim.params.pitch_cmd_max
+
+
+def _as_trajectory(states: np.ndarray, controls: np.ndarray, dt: float) -> Trajectory:
+    return Trajectory(dt * np.arange(len(states)), states, np.vstack([controls, controls[-1:]]))
+
+
+def test_an_edge_reversing_a_hard_turn_stops_short_of_the_euler_rate_limits(
+        sim: ClosedLoopSimulator) -> None:
+    """From a state turning left at 0.8 of the yaw-rate limit, steered hard right, the raw
+    rollout overshoots the limit 2.4 s in (the autopilot's reversal), so no edge is kept
+    (3 s of backoff); steered on to the left, the whole edge is within the limits."""
+    x = np.zeros(12)
+    x[0:3], x[6] = [100.0, 100.0, 30.0], sim.params.cruise_speed
+    x[R] = 0.8 * sim.params.yaw_rate_max                    # turning left (z down: +r)
+    s0 = sim.initial_state(x)
+    steer = steer_in(sim)
+    right, left = np.array([100.0, 0.0, 30.0]), np.array([0.0, 100.0, 30.0])
+    roll = sim.rollout(s0, steer.reference(s0, right), steer.n_steps)
+    assert motion_failures(_as_trajectory(roll.states, roll.controls, sim.dt),
+                           sim.params) is not None
+    assert steer(s0, right).edge is None
+    on = steer(s0, left).edge
+    assert on is not None and len(on.states) > steer.n_steps // 2
+    assert motion_failures(_as_trajectory(on.states, on.controls, sim.dt), sim.params) is None
