@@ -34,8 +34,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
-from enum import StrEnum
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -43,26 +42,17 @@ from rksp.dynamics.simulator import ClosedLoopSimulator
 from rksp.planner.core.deadline import Deadline
 from rksp.planner.core.outcome import PlanStatus
 from rksp.planner.core.problem import Goal, PlanningProblem
-from rksp.planner.core.trajectory import PathFigures, Trajectory, Waypoints, concatenate
+from rksp.planner.core.trajectory import PathFigures, Waypoints, concatenate
 from rksp.planner.rkp.guide import guide_path
 from rksp.planner.rkp.motion import MotionValidator
+from rksp.planner.rkp.result import RKPProgress, RKPResult, RKPStats, StopReason
+from rksp.planner.rkp.run import Run, run_along, sparse_waypoints
 from rksp.planner.rkp.sampler import GoalTarget, GuidedSampler, Sampler
 from rksp.planner.rkp.steer import Steer
 from rksp.planner.rkp.tree import Tree
 
 #: s between two progress reports of a growing tree
 PROGRESS_PERIOD = 0.5
-
-
-@dataclass(frozen=True)
-class RKPProgress:
-    """How a tree is growing: ``iterations``, ``vertices``, the best vertex's distance to
-    the goal (m) and the time since RKP started (s)."""
-
-    iterations: int
-    vertices: int
-    best_distance_m: float
-    elapsed_s: float
 
 
 @dataclass(frozen=True)
@@ -79,6 +69,7 @@ class RKPSettings:
     goal_connect: float = 150.0     # m: a new vertex this near the goal also steers to it
     goal_chain: int = 3             # greedy edges to the goal from such a vertex, at most
     guide_bias: float = 0.5         # share of non-goal samples about the guide (0: no guide)
+    guide_run: bool = True          # first fly the guide greedily (planner.rkp.run)
 
 
 @dataclass(frozen=True)
@@ -88,46 +79,6 @@ class Start:
 
     closed_loop: np.ndarray
     t: float = 0.0
-
-
-class StopReason(StrEnum):
-    """Why the tree stopped growing."""
-
-    GOAL_REACHED = "GOAL_REACHED"
-    TIME_BUDGET = "TIME_BUDGET"
-    ITERATION_CAP = "ITERATION_CAP"
-
-
-@dataclass(frozen=True)
-class RKPStats:
-    """RKP's figures: tree size (the paper's offspring vertices), iterations, time (s),
-    why it stopped, how near the goal it came (m), and the path's figures (if any)."""
-
-    seed: int
-    step_m: float
-    vertices: int
-    iterations: int
-    planning_time_s: float
-    termination: StopReason
-    best_distance_to_goal_m: float
-    path: PathFigures | None
-    planner: str = "RKP"
-    #: m, the length of the guide the samples were biased to (None: no guide)
-    guide_m: float | None = None
-
-
-@dataclass(frozen=True)
-class RKPResult:
-    """The outcome of a tree search.  ``trajectory`` and ``waypoints`` are present for
-    EXACT and APPROXIMATE; ``tree_edges`` holds the tree's branches (positions) for
-    plots."""
-
-    status: PlanStatus
-    message: str
-    trajectory: Trajectory | None
-    waypoints: Waypoints | None
-    stats: RKPStats
-    tree_edges: tuple[np.ndarray, ...] = field(default=(), metadata={"json": False})
 
 
 def _wrap(angle: float) -> float:
@@ -211,6 +162,14 @@ class RKPlanner:
         started = time.perf_counter()
         reported = started
         sampler, guide_m = self._new_sampler()
+        run = self._run(sampler, deadline)
+        if run is not None and (reached := run[1].reached) is not None:
+            tree, got = run
+            elapsed = time.perf_counter() - started
+            if progress is not None:
+                progress(RKPProgress(got.steers, len(tree), 0.0, round(elapsed, 3)))
+            return self._result(tree, reached, 0.0, got.steers, StopReason.GOAL_REACHED,
+                                elapsed, guide_m, got)
         rng = np.random.Generator(np.random.MT19937(s.seed))
         tree = Tree(np.asarray(self.start.closed_loop, dtype=float), cell=s.step)
         goal = self.goal.position
@@ -251,7 +210,17 @@ class RKPlanner:
             progress(RKPProgress(iteration, len(tree), round(best_distance, 3),
                                  round(elapsed, 3)))
         return self._result(tree, best, best_distance, iteration,
-                            stop or StopReason.GOAL_REACHED, elapsed, guide_m)
+                            stop or StopReason.GOAL_REACHED, elapsed, guide_m,
+                            None if run is None else run[1])
+
+    def _run(self, sampler: Sampler, deadline: Deadline) -> tuple[Tree, Run] | None:
+        """The run along the guide (:mod:`rksp.planner.rkp.run`) on a tree of its own,
+        when the sampler has a guide and ``guide_run`` is set (None otherwise)."""
+        if not self.settings.guide_run or not isinstance(sampler, GuidedSampler):
+            return None
+        tree = Tree(np.asarray(self.start.closed_loop, dtype=float), cell=self.settings.step)
+        return tree, run_along(self.steer, tree, sampler.guide, self.settings.goal_connect,
+                               deadline, self.start.t)
 
     def _connect(self, tree: Tree, vertex: int | None, steered: set[int]
                  ) -> list[tuple[int | None, bool]]:
@@ -289,13 +258,18 @@ class RKPlanner:
         return tree.add(parent, grown.edge, duration), grown.reached_goal
 
     def _result(self, tree: Tree, best: int, best_distance: float, iterations: int,
-                stop: StopReason, elapsed: float, guide_m: float | None) -> RKPResult:
+                stop: StopReason, elapsed: float, guide_m: float | None,
+                run: Run | None = None) -> RKPResult:
+        """The result from vertex ``best`` of ``tree`` (from a ``run`` that reached the
+        goal when ``run.reached`` is ``best``: its waypoints are then sparse)."""
         edges = tuple(e.states[:, :3] for e in tree.edges if e is not None)
+        from_run = run is not None and run.reached == best
 
         def stats(path: PathFigures | None) -> RKPStats:
             return RKPStats(self.settings.seed, self.settings.step, len(tree), iterations,
                             round(elapsed, 4), stop, round(best_distance, 3), path,
-                            guide_m=guide_m)
+                            guide_m=guide_m, run_steers=0 if run is None else run.steers,
+                            run_reached=from_run)
 
         if best == 0:
             return RKPResult(PlanStatus.TIMEOUT,
@@ -305,11 +279,12 @@ class RKPlanner:
         pieces = [(e.states, e.controls) for e in (tree.edges[i] for i in branch[1:])
                   if e is not None]
         trajectory = concatenate(pieces, self.sim.dt)
+        branch = sparse_waypoints(branch) if from_run else branch
+        figures = stats(PathFigures.of(trajectory, len(branch)))
         waypoints = Waypoints(np.array([tree.position(i) for i in branch]),
                               np.array([tree.heading(i) for i in branch]),
                               np.array([tree.time[i] for i in branch]),
                               np.array([tree.closed_loop[i] for i in branch]))
-        figures = stats(PathFigures.of(trajectory, len(branch)))
         if stop is StopReason.GOAL_REACHED:
             return RKPResult(PlanStatus.EXACT, "goal reached", trajectory, waypoints, figures,
                              edges)

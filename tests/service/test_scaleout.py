@@ -142,8 +142,9 @@ def _events(url: str, plan_id: str) -> list[dict[str, Any]]:
 
 def test_a_job_whose_worker_dies_is_run_again(topology: Topology,
                                               redis_db: redis.Redis) -> None:
-    body = {**builtin_scenario("open-water"),
-            "options": {"seed": 2, "refine": False, "time_budget_s": 60.0, "wait_s": 0.0}}
+    # a job of some seconds (the maze, refined), so that it is still running when killed
+    body = {**builtin_scenario("maze-like"),
+            "options": {"seed": 2, "refine": True, "time_budget_s": 60.0, "wait_s": 0.0}}
     accepted = httpx.post(f"{topology.url('b')}/plan", json=body, timeout=30.0)
     assert accepted.status_code == 202, accepted.text
     plan_id = accepted.json()["plan_id"]

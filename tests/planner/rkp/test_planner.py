@@ -49,9 +49,11 @@ def test_public_scenario_plans_pass_independent_check(name: str) -> None:
 
 def test_same_seed_same_tree_and_path() -> None:
     problem = problem_of(load("open-water"))
-    a = RKPlanner(problem, RKPSettings(seed=7)).solve(Deadline.after(30.0))
-    b = RKPlanner(problem, RKPSettings(seed=7)).solve(Deadline.after(30.0))
-    c = RKPlanner(problem, RKPSettings(seed=8)).solve(Deadline.after(30.0))
+    # the tree itself (in open water the run along the guide, which draws no random
+    # number, would reach the goal first: tests/planner/rkp/test_run.py)
+    a = RKPlanner(problem, RKPSettings(seed=7, guide_run=False)).solve(Deadline.after(30.0))
+    b = RKPlanner(problem, RKPSettings(seed=7, guide_run=False)).solve(Deadline.after(30.0))
+    c = RKPlanner(problem, RKPSettings(seed=8, guide_run=False)).solve(Deadline.after(30.0))
     assert a.stats.vertices == b.stats.vertices
     assert a.trajectory is not None and b.trajectory is not None and c.trajectory is not None
     assert np.array_equal(a.trajectory.states, b.trajectory.states)
