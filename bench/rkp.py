@@ -4,7 +4,9 @@ Run: ``.venv/bin/python -m bench.rkp`` (``--seeds 10 --time-budget 30``;
 ``--scenarios maze-like,narrow-passage`` for a subset, ``--families`` for the
 public scenarios and the harness's generated ones: forest, harbour, ridge,
 clutter-10 ... clutter-10000; ``--unguided``: every seed also without the
-sampling guide, ``guide_bias=0``, alternating, with the ratio of the medians).
+sampling guide, ``guide_bias=0``; ``--no-run``: every seed also guided but
+without the run along the guide first, ``guide_run=False``; each alternating
+with the default, with the ratio of the medians).
 
 Prints per scenario: success rate (EXACT within the budget), median and
 p90 time to the first path, median offspring vertices (tree size, as in the
@@ -74,31 +76,34 @@ def main() -> None:
     parser.add_argument("--scenarios", default=",".join(PUBLIC))
     parser.add_argument("--families", action="store_true")
     parser.add_argument("--unguided", action="store_true")
+    parser.add_argument("--no-run", action="store_true")
     args = parser.parse_args()
     names = args.scenarios.split(",")
     if args.families:
         from bench.harness.scenarios import GENERATED
         names = [*PUBLIC, *GENERATED]
+    # the variants compared with the default settings, each alternating with it per seed
+    variants = {label: change for label, change, chosen in (
+        ("unguided", {"guide_bias": 0.0}, args.unguided),
+        ("no run", {"guide_run": False}, args.no_run)) if chosen}
     print(f"{'scenario':24} {'solved':>7} {'t50 s':>7} {'t90 s':>7} {'vertices':>9}"
           f" {'Table 2':>8} {'length m':>9} {'duration s':>10}")
     for name in names:
         problem = _problem(name)
         sim = ClosedLoopSimulator(problem.vehicle, current=problem.current)
-        guided: list[RKPResult] = []
-        unguided: list[RKPResult] = []
+        runs: dict[str, list[RKPResult]] = {"default": [], **{k: [] for k in variants}}
         for seed in range(args.seeds):
-            guided.append(RKPlanner(problem, RKPSettings(seed=seed), sim).solve(
+            runs["default"].append(RKPlanner(problem, RKPSettings(seed=seed), sim).solve(
                 Deadline.after(args.time_budget)))
-            if args.unguided:
-                unguided.append(RKPlanner(problem, RKPSettings(seed=seed, guide_bias=0.0),
-                                          sim).solve(Deadline.after(args.time_budget)))
-        line, t_guided = _row(name, guided, TABLE2_VERTICES.get(name))
+            for label, change in variants.items():
+                runs[label].append(RKPlanner(problem, RKPSettings(seed=seed, **change), sim)
+                                   .solve(Deadline.after(args.time_budget)))
+        line, t_default = _row(name, runs["default"], TABLE2_VERTICES.get(name))
         print(line, flush=True)
-        if args.unguided:
-            line, t_plain = _row(f"{name} (unguided)", unguided, TABLE2_VERTICES.get(name))
-            print(f"{line}  guided / unguided median time {t_guided / t_plain:.2f}",
+        for label in variants:
+            line, t_other = _row(f"{name} ({label})", runs[label], TABLE2_VERTICES.get(name))
+            print(f"{line}  default / {label} median time {t_default / t_other:.2f}",
                   flush=True)
-
 
 if __name__ == "__main__":
     main()
