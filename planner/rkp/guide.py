@@ -13,9 +13,10 @@ before (:class:`rksp.planner.rkp.sampler.GuidedSampler` draws near it).
   for all obstacles at once over the cells of their bounding boxes (exact
   distances to spheres, yawed boxes and vertical cylinders), so a thin wall
   still blocks a whole layer of cells;
-- :func:`grid_path`: a breadth-first wavefront from the goal cell over the
-  26-connected free cells (numpy, one array step per layer of the wave),
-  then the descent from the start cell;
+- :func:`grid_path`: a wavefront from the goal cell over the 26-connected
+  free cells (numpy, the cells of one wave step at a time), where a move
+  that changes layer costs ``CLIMB_COST`` steps, then the descent from the
+  start cell;
 - :func:`guide_path`: that path drawn taut (the furthest point in sight over
   free cells, greedily), resampled every ``SPACING_M`` m; None when the grid
   has no way (the planner then samples as without a guide).
@@ -41,6 +42,15 @@ MAX_CELLS = 250_000
 SPACING_M = 10.0
 #: grid points ahead that :func:`taut` tries to see
 LOOK = 64
+#: wave steps of a move that changes layer (one for a move within a layer): a layer of 10 m
+#: takes ~47 m of run at the 12 deg pitch limit, and the fewest-moves way changed depth at
+#: every tie (clutter-10000's guide 54 times, at up to 35 deg), which the run along it
+#: (planner/rkp/run.py) cannot fly.  Of 1, 2, 3 and 5, measured on eight generated
+#: 10,000-obstacle maps, the run reaches the goal on 0, 4, 4 and 2 of them, and on the
+#: harness's own only with 2
+CLIMB_COST = 2
+#: the wave step of a cell not reached
+UNREACHED = np.iinfo(np.int32).max
 #: the 26 neighbours of a cell
 _STEPS = np.array([d for d in itertools.product((-1, 0, 1), repeat=3) if any(d)])
 
@@ -180,35 +190,55 @@ def occupancy(grid: Grid, obstacles: Sequence[Obstacle], clearance: float) -> np
     return free
 
 
-def grid_path(free: np.ndarray, start: np.ndarray, goal: np.ndarray) -> np.ndarray | None:
-    """Cells (k, 3) of a fewest-steps 26-connected way from ``start`` to ``goal`` over
-    ``free`` cells (both end cells counted free), or None when there is none."""
+def grid_path(free: np.ndarray, start: np.ndarray, goal: np.ndarray,
+              climb_cost: int = CLIMB_COST) -> np.ndarray | None:
+    """Cells (k, 3) of a cheapest 26-connected way from ``start`` to ``goal`` over
+    ``free`` cells (both end cells counted free), a move costing one wave step, or
+    ``climb_cost`` when it changes layer; None when there is none."""
     padded = np.zeros(np.array(free.shape) + 2, dtype=bool)
     padded[1:-1, 1:-1, 1:-1] = free
     padded[tuple(np.asarray(start) + 1)] = padded[tuple(np.asarray(goal) + 1)] = True
     strides = np.array([padded.shape[1] * padded.shape[2], padded.shape[2], 1])
     offsets = _STEPS @ strides
-    flat_free = padded.ravel()
-    level = np.full(padded.size, -1, dtype=np.int32)
-    source, target = int((goal + 1) @ strides), int((start + 1) @ strides)
-    level[source], frontier, step = 0, np.array([source]), 0
-    while level[target] < 0 and len(frontier):
-        step += 1
-        reach = (frontier[:, None] + offsets[None, :]).ravel()
-        reach = reach[flat_free[reach] & (level[reach] < 0)]
-        level[reach] = step
-        frontier = np.flatnonzero(level == step) if len(reach) else reach
-    if level[target] < 0:
+    cost = np.where(_STEPS[:, 2] != 0, climb_cost, 1)
+    level = _wavefront(padded.ravel(), offsets, cost, int((goal + 1) @ strides),
+                       int((start + 1) @ strides))
+    if level is None:
         return None
-    way, at = [target], target
-    goal_xyz = np.asarray(goal, float) + 1
+    at = int((start + 1) @ strides)
+    way, goal_xyz = [at], np.asarray(goal, float) + 1
     while level[at] > 0:
         around = at + offsets
-        down = around[level[around] == level[at] - 1]
+        down = around[level[around] == level[at] - cost]
         xyz = np.column_stack(np.unravel_index(down, padded.shape))
         at = int(down[np.argmin(np.linalg.norm(xyz - goal_xyz, axis=1))])
         way.append(at)
     return np.column_stack(np.unravel_index(np.array(way), padded.shape)) - 1
+
+
+def _wavefront(free: np.ndarray, offsets: np.ndarray, cost: np.ndarray, source: int,
+               target: int) -> np.ndarray | None:
+    """Wave steps from ``source`` to every flat cell of ``free`` up to ``target``'s (Dial's
+    buckets: the cells of one step expanded at once, each move by its ``cost``; cells
+    beyond the target's step hold a bound, unreached ones ``UNREACHED``), or None when
+    the target cannot be reached."""
+    groups = [(int(c), offsets[cost == c]) for c in np.unique(cost)]
+    level = np.full(free.size, UNREACHED, dtype=np.int32)
+    level[source] = 0
+    frontier, step, pending = np.array([source]), 0, set()
+    while level[target] > step:
+        for c, moves in groups:
+            reach = (frontier[:, None] + moves[None, :]).ravel()
+            reach = reach[free[reach] & (level[reach] > step + c)]
+            if len(reach):
+                level[reach] = step + c
+                pending.add(step + c)
+        if not pending:
+            return None
+        step = min(pending)
+        pending.discard(step)
+        frontier = np.flatnonzero(level == step)
+    return level
 
 
 def _in_sight(grid: Grid, free: np.ndarray, a: np.ndarray, ends: np.ndarray) -> np.ndarray:

@@ -19,7 +19,7 @@ refined).
 
 No random number is drawn, so where the run is not kept the planner grows
 the same tree as without it (on the harness's maps: maze-like, where it is
-too long, and narrow-passage and clutter-10000, where it stops partway).
+too long, and narrow-passage, where it stops partway).
 
 :func:`sparse_waypoints` keeps every ``RUN_WAYPOINT_EVERY``-th vertex of a
 run (and its last) as the path's waypoints: NPO's pruning tries a shortcut

@@ -12,6 +12,7 @@ from rksp.planner.core.primitive_distance import PrimitiveDistance
 from rksp.planner.core.problem import PlanningProblem, build_problem
 from rksp.planner.core.scenario import Obstacle, builtin_scenario
 from rksp.planner.rkp.guide import (
+    CLIMB_COST,
     MAX_CELLS,
     SPACING_M,
     Grid,
@@ -65,6 +66,22 @@ def test_grid_path_is_fewest_steps() -> None:
     free = np.ones((30, 30, 5), dtype=bool)
     cells = grid_path(free, np.array([0, 0, 0]), np.array([25, 10, 4]))
     assert cells is not None and len(cells) == 26
+
+
+def test_a_way_over_a_wall_costs_its_layer_changes() -> None:
+    """A wall in the lower two layers with a gap at its end: over it is two moves shorter
+    (16 moves against 18), but its four layer changes cost CLIMB_COST steps each, so the way
+    goes round through the gap and stays in its layer."""
+    free = np.ones((20, 20, 3), dtype=bool)
+    free[10, :19, :2] = False
+    start, goal = np.array([2, 10, 0]), np.array([18, 10, 0])
+    over = grid_path(free, start, goal, climb_cost=1)
+    assert over is not None and len(over) == 17 and over[:, 2].max() == 2
+    assert CLIMB_COST > 1
+    around = grid_path(free, start, goal)
+    assert around is not None and len(around) == 19
+    assert (around[:, 2] == 0).all() and any((c[:2] == [10, 19]).all() for c in around)
+    assert free[around[:, 0], around[:, 1], around[:, 2]].all()
 
 
 def test_the_maze_guide_runs_from_start_to_goal_through_free_cells() -> None:
