@@ -166,9 +166,10 @@ class RKPlanner:
         if run is not None and (reached := run[1].reached) is not None:
             tree, got = run
             elapsed = time.perf_counter() - started
+            gap = float(np.linalg.norm(tree.position(reached) - self.goal.position))
             if progress is not None:
-                progress(RKPProgress(got.steers, len(tree), 0.0, round(elapsed, 3)))
-            return self._result(tree, reached, 0.0, got.steers, StopReason.GOAL_REACHED,
+                progress(RKPProgress(got.steers, len(tree), round(gap, 3), round(elapsed, 3)))
+            return self._result(tree, reached, gap, got.steers, StopReason.GOAL_REACHED,
                                 elapsed, guide_m, got)
         rng = np.random.Generator(np.random.MT19937(s.seed))
         tree = Tree(np.asarray(self.start.closed_loop, dtype=float), cell=s.step)

@@ -105,6 +105,11 @@ def test_the_planner_returns_the_run_with_sparse_waypoints_on_its_trajectory() -
     assert result.waypoints.closed_loop is not None
     assert np.allclose(result.waypoints.closed_loop[:, :3], result.waypoints.positions)
     assert reports and reports[-1].vertices == stats.vertices
+    # how near the goal centre the run's last vertex is, inside the goal ball
+    gap = float(np.linalg.norm(result.waypoints.positions[-1] - problem.goal.position))
+    assert 0.0 < stats.best_distance_to_goal_m == pytest.approx(gap, abs=1e-3)
+    assert stats.best_distance_to_goal_m <= problem.goal.radius
+    assert reports[-1].best_distance_m == stats.best_distance_to_goal_m
     # the same seed gives the same run: it draws no random number
     again = RKPlanner(problem, RKPSettings(seed=7)).solve(Deadline.after(30.0))
     assert again.trajectory is not None
