@@ -10,12 +10,15 @@ nearest the edge's start, or at the goal centre once within ``goal_connect``
 m of it.  An edge that cannot be grown (or brings the run no further along the
 guide nor nearer the goal) is steered again at nearer guide points
 (``RUN_RETRY``); when none grows, the run backs up to the vertex before
-(depth first), and it ends after ``max_edges`` steers or when the deadline
-passes.  A run into the goal is kept only when its path is at most
+(depth first), and it ends after ``max_edges`` steers (``RUN_STEERS`` per
+``step`` m of guide, and 8), when the deadline passes, or when it can no
+longer be kept.  A run into the goal is kept only when its path is at most
 ``RUN_STRETCH`` times the guide's length: in a maze the run reaches the goal
 after many backed-up steers, 7 % longer than its guide, and the tree, then
 pruning, finds a shorter way (2,400-2,447 m against the run's 2,515 m
-refined).
+refined).  So a run ends, unreached, as soon as the length it has flown
+plus the guide's length still ahead of it passes that bound: the steers
+after could not give a path that is kept.
 
 No random number is drawn, so where the run is not kept the planner grows
 the same tree as without it (on the harness's maps: maze-like, where it is
@@ -50,6 +53,8 @@ RUN_WINDOW = 16
 RUN_WAYPOINT_EVERY = 4
 #: most length of a run's path to the goal, per m of the guide, for it to be kept
 RUN_STRETCH = 1.03
+#: most steers of a run per ``step`` m of its guide (and 8 more)
+RUN_STEERS = 2
 
 
 @dataclass(frozen=True)
@@ -65,11 +70,12 @@ class Run:
 @dataclass
 class _Link:
     """A vertex of the run's chain: how far along the guide (index) and how near the goal
-    (m) it is, and the aims it has not yet been steered at."""
+    (m) it is, the length flown to it (m), and the aims it has not yet been steered at."""
 
     vertex: int
     progress: int
     gap: float
+    flown: float
     aims: Iterator[np.ndarray]
 
 
@@ -100,14 +106,20 @@ def run_along(steer: Steer, tree: Tree, guide: Guide, goal_connect: float,
     goal_connect : m from the goal centre within which the run steers at it.
     deadline : checked before each steer; once it has passed the run ends, unreached.
     t_start : s, the root's absolute time.
-    max_edges : most edges steered (default: three per step's length of the guide, and 8).
+    max_edges : most edges steered (default: ``RUN_STEERS`` per step's length of the
+        guide, and 8).
     """
     if max_edges is None:
-        max_edges = 3 * math.ceil(guide.length / steer.step) + 8
+        max_edges = RUN_STEERS * math.ceil(guide.length / steer.step) + 8
     goal = steer.goal.position
     gap = float(np.linalg.norm(tree.position(0) - goal))
+    # guide length (m) from each of its points to its end
+    ahead_m = np.concatenate([np.cumsum(np.linalg.norm(np.diff(guide.points, axis=0),
+                                                       axis=1)[::-1])[::-1], [0.0]])
+    bound = RUN_STRETCH * guide.length
     # depth first: each vertex on the chain with the aims it has left to try
-    chain = [_Link(0, 0, gap, iter(_aims(guide, 0, goal if gap <= goal_connect else None)))]
+    chain = [_Link(0, 0, gap, 0.0,
+                   iter(_aims(guide, 0, goal if gap <= goal_connect else None)))]
     steers, progress = 0, 0
     while chain and steers < max_edges and not deadline.expired():
         link = chain[-1]
@@ -120,26 +132,24 @@ def run_along(steer: Steer, tree: Tree, guide: Guide, goal_connect: float,
         if grown.edge is None:
             continue
         child = tree.add(link.vertex, grown.edge, steer.sim.dt * len(grown.edge.controls))
+        flown = link.flown + _edge_length(grown.edge.states)
         if grown.reached_goal:
-            return Run(child if _taut(tree, child, guide) else None, steers, progress)
+            return Run(child if flown <= bound else None, steers, progress)
         ahead = _nearest_ahead(guide, tree.position(child), link.progress)
         nearer = float(np.linalg.norm(tree.position(child) - goal))
         if ahead <= link.progress and nearer >= link.gap:
             continue                       # no further along: try the next aim
+        if flown + ahead_m[ahead] > bound:
+            break                          # it could no longer be kept
         progress = max(progress, ahead)
-        chain.append(_Link(child, ahead, nearer, iter(
+        chain.append(_Link(child, ahead, nearer, flown, iter(
             _aims(guide, ahead, goal if nearer <= goal_connect else None))))
     return Run(None, steers, progress)
 
 
-def _taut(tree: Tree, vertex: int, guide: Guide) -> bool:
-    """Whether the path to ``vertex`` is at most ``RUN_STRETCH`` times the guide's length."""
-    length = 0.0
-    for i in tree.branch(vertex)[1:]:
-        edge = tree.edges[i]
-        if edge is not None:
-            length += float(np.linalg.norm(np.diff(edge.states[:, :3], axis=0), axis=1).sum())
-    return length <= RUN_STRETCH * guide.length
+def _edge_length(states: np.ndarray) -> float:
+    """m flown along an edge's ``states`` (n, >= 3)."""
+    return float(np.linalg.norm(np.diff(states[:, :3], axis=0), axis=1).sum())
 
 
 def sparse_waypoints(branch: list[int], every: int = RUN_WAYPOINT_EVERY) -> list[int]:

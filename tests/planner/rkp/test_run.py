@@ -12,7 +12,8 @@ from rksp.planner.core.deadline import Deadline, clock
 from rksp.planner.core.outcome import PlanStatus
 from rksp.planner.core.problem import PlanningProblem, build_problem
 from rksp.planner.core.scenario import builtin_scenario
-from rksp.planner.rkp.guide import guide_path
+from rksp.planner.rkp import run as run_module
+from rksp.planner.rkp.guide import Guide, guide_path
 from rksp.planner.rkp.motion import MotionValidator
 from rksp.planner.rkp.planner import RKPlanner, RKPProgress, RKPSettings
 from rksp.planner.rkp.run import RUN_STRETCH, RUN_WAYPOINT_EVERY, Run, run_along, sparse_waypoints
@@ -34,13 +35,18 @@ def test_sparse_waypoints_keep_every_fourth_vertex_the_root_and_the_last() -> No
     assert sparse_waypoints([0]) == [0]
 
 
-def _run_on(problem: PlanningProblem) -> tuple[Tree, Steer, Run]:
-    sim = ClosedLoopSimulator(problem.vehicle, current=problem.current)
+def _guide(problem: PlanningProblem) -> Guide:
     checker = problem.checker
     guide = guide_path(checker.bounds_min, checker.bounds_max, checker.obstacles,
                        checker.clearance, problem.start_state[:3], problem.goal.position)
     assert guide is not None
-    steer = Steer(sim, MotionValidator(checker), 40.0, problem.goal)
+    return guide
+
+
+def _run_on(problem: PlanningProblem) -> tuple[Tree, Steer, Run]:
+    sim = ClosedLoopSimulator(problem.vehicle, current=problem.current)
+    guide = _guide(problem)
+    steer = Steer(sim, MotionValidator(problem.checker), 40.0, problem.goal)
     tree = Tree(sim.initial_state(problem.start_state), cell=40.0)
     return tree, steer, run_along(steer, tree, guide, 150.0, Deadline.after(30.0))
 
@@ -75,17 +81,28 @@ def test_a_run_past_its_deadline_steers_nothing() -> None:
     assert run.reached is None and run.steers == 0 and len(tree) == 1
 
 
-def test_a_run_through_a_maze_is_not_kept_where_it_swings_wide() -> None:
-    """In the maze the run backs up many times and gets to the goal 7 % longer than the
-    guide: not kept (RUN_STRETCH), though it came most of the way."""
+def test_a_run_through_a_maze_ends_once_it_could_no_longer_be_kept(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """In the maze the run backs up many times and, let go on (a looser bound, more
+    steers), gets to the goal 7 % longer than the guide: it would not be kept
+    (RUN_STRETCH).  It ends as soon as its flown length plus the guide ahead passes that
+    bound, after fewer than half the steers."""
     problem = _problem("maze-like")
-    tree, _, run = _run_on(problem)
+    tree, _steer, run = _run_on(problem)
     assert run.reached is None
-    assert run.steers > len(tree) - 1                     # some steers grew nothing
     inside = [i for i in range(len(tree))
               if problem.goal.reached(tree.closed_loop[i][None, :]).all()]
-    assert inside                                         # it did get there
+    assert not inside                                     # it ended before the goal
     assert RUN_STRETCH < 1.07
+    monkeypatch.setattr(run_module, "RUN_STRETCH", 1.10)
+    monkeypatch.setattr(run_module, "RUN_STEERS", 3)
+    tree_on, _, run_on = _run_on(problem)
+    assert run_on.reached is not None                     # with a looser bound it got there
+    edges = [tree_on.edges[i] for i in tree_on.branch(run_on.reached)[1:]]
+    length = sum(float(np.linalg.norm(np.diff(e.states[:, :3], axis=0), axis=1).sum())
+                 for e in edges if e is not None)
+    assert length > RUN_STRETCH * _guide(problem).length  # and was too long to keep
+    assert run.steers < run_on.steers / 2
 
 
 def test_the_planner_returns_the_run_with_sparse_waypoints_on_its_trajectory() -> None:
