@@ -488,14 +488,33 @@ def test_a_repair_whose_join_breaks_a_flight_limit_is_not_returned(setting: tupl
     assert result.stats.flyability.failed == report.failed
 
 
-def test_every_conflict_is_repaired_before_the_section_is_refined(setting: tuple) -> None:
+def test_every_conflict_is_repaired_before_the_section_is_refined(
+        setting: tuple, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Three conflicts: each repaired on the last repair, and the section refined once,
+    after all three (the order is recorded, not inferred from what a tight budget
+    let through: a 0.8 s budget left the third repair no time on a slower machine
+    running the suite in two processes)."""
     raw, problem, traj = setting
     blockers = [_sphere_on_path(traj, t, 8.0, f"b{i}") for i, t in enumerate((220.0, 340.0,
                                                                              460.0))]
     update = ObstacleUpdate(static=tuple(parse_obstacle(b, b["id"]) for b in blockers))
-    # 0.8 s: refining after each repair would leave the later conflicts no time
-    result = Replanner(problem, budget=0.8).replan(traj, 1, 100.0, update)
+    order: list[str] = []
+    repair, refined = Replanner._repair, Replanner._refined
+
+    def recorded_repair(self: Replanner, *args: object, **kwargs: object) -> object:
+        outcome = repair(self, *args, **kwargs)
+        order.append("repaired" if outcome[0] is not None else "not repaired")
+        return outcome
+
+    def recorded_refined(self: Replanner, *args: object, **kwargs: object) -> object:
+        order.append("refined")
+        return refined(self, *args, **kwargs)
+
+    monkeypatch.setattr(Replanner, "_repair", recorded_repair)
+    monkeypatch.setattr(Replanner, "_refined", recorded_refined)
+    result = Replanner(problem, budget=3.0).replan(traj, 1, 100.0, update)
     assert result.status is ReplanStatus.REPLANNED, result.tried
+    assert order == ["repaired", "repaired", "repaired", "refined"]
     assert [entry.succeeded for entry in result.tried].count(True) == 3
     assert result.stats.remaining_conflict is None
     figures = result.stats.refinement
