@@ -490,7 +490,7 @@ def test_a_repair_whose_join_breaks_a_flight_limit_is_not_returned(setting: tupl
 
 def test_every_conflict_is_repaired_before_the_section_is_refined(
         setting: tuple, monkeypatch: pytest.MonkeyPatch) -> None:
-    """Three conflicts: each repaired on the last repair, and the section refined once,
+    """Three conflicts: each repaired on the one before's repair, the section refined once,
     after all three (the order is recorded, not inferred from what a tight budget
     let through: a 0.8 s budget left the third repair no time on a slower machine
     running the suite in two processes)."""
