@@ -1,6 +1,6 @@
 """The OMPL peer driver for the bench tests: built by ``bench/peers/build.sh`` when missing
 (it installs Debian's libompl-dev as root, then compiles: about a minute on a fresh
-machine; CI runs the script before the tests).
+machine, the first time the suite needs it, in CI too).
 
 The suite runs in two processes: the build is done under a file lock, and the driver
 looked for again once the lock is held, so one process builds it and the other waits.
